@@ -7,9 +7,14 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "shape", rename_all = "snake_case")]
 pub enum OperationalArea {
-    Circle { center: [f64; 2], radius: f64 },
+    Circle {
+        center: [f64; 2],
+        radius: f64,
+    },
     /// A simple (non-self-intersecting) polygon; either winding.
-    Polygon { vertices: Vec<[f64; 2]> },
+    Polygon {
+        vertices: Vec<[f64; 2]>,
+    },
 }
 
 /// Why an area description was refused.
@@ -53,7 +58,10 @@ impl OperationalArea {
                 if n > MAX_POLYGON_VERTICES {
                     return Err(AreaError::TooManyVertices(n));
                 }
-                if vertices.iter().any(|v| !(v[0].is_finite() && v[1].is_finite())) {
+                if vertices
+                    .iter()
+                    .any(|v| !(v[0].is_finite() && v[1].is_finite()))
+                {
                     return Err(AreaError::NonFinite);
                 }
                 for i in 0..n {
@@ -183,12 +191,17 @@ mod tests {
     use super::*;
 
     fn square() -> OperationalArea {
-        OperationalArea::Polygon { vertices: vec![[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]] }
+        OperationalArea::Polygon {
+            vertices: vec![[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]],
+        }
     }
 
     #[test]
     fn circle_of_paper_area_one() {
-        let a = OperationalArea::Circle { center: [0.0, 0.0], radius: 70.0 };
+        let a = OperationalArea::Circle {
+            center: [0.0, 0.0],
+            radius: 70.0,
+        };
         assert!(a.validate().is_ok());
         assert!((a.area_m2() - 15_393.8).abs() < 0.1);
         assert!(a.contains_with_margin(0.0, 65.0, 4.9));
@@ -212,7 +225,16 @@ mod tests {
     fn concave_polygon_notch_is_outside() {
         // A "U": the notch between the arms is outside.
         let u = OperationalArea::Polygon {
-            vertices: vec![[0.0, 0.0], [9.0, 0.0], [9.0, 9.0], [6.0, 9.0], [6.0, 3.0], [3.0, 3.0], [3.0, 9.0], [0.0, 9.0]],
+            vertices: vec![
+                [0.0, 0.0],
+                [9.0, 0.0],
+                [9.0, 9.0],
+                [6.0, 9.0],
+                [6.0, 3.0],
+                [3.0, 3.0],
+                [3.0, 9.0],
+                [0.0, 9.0],
+            ],
         };
         assert!(u.validate().is_ok());
         assert!(u.signed_distance(4.5, 6.0) < 0.0);
@@ -222,15 +244,30 @@ mod tests {
 
     #[test]
     fn bad_areas_are_refused_with_a_reason() {
-        let bow_tie = OperationalArea::Polygon { vertices: vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]] };
-        assert!(matches!(bow_tie.validate(), Err(AreaError::SelfIntersecting(..))));
-        let two = OperationalArea::Polygon { vertices: vec![[0.0, 0.0], [1.0, 1.0]] };
+        let bow_tie = OperationalArea::Polygon {
+            vertices: vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]],
+        };
+        assert!(matches!(
+            bow_tie.validate(),
+            Err(AreaError::SelfIntersecting(..))
+        ));
+        let two = OperationalArea::Polygon {
+            vertices: vec![[0.0, 0.0], [1.0, 1.0]],
+        };
         assert_eq!(two.validate(), Err(AreaError::TooFewVertices(2)));
-        let line = OperationalArea::Polygon { vertices: vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]] };
+        let line = OperationalArea::Polygon {
+            vertices: vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]],
+        };
         assert!(line.validate().is_err());
-        let nan = OperationalArea::Circle { center: [f64::NAN, 0.0], radius: 1.0 };
+        let nan = OperationalArea::Circle {
+            center: [f64::NAN, 0.0],
+            radius: 1.0,
+        };
         assert_eq!(nan.validate(), Err(AreaError::NonFinite));
-        let neg = OperationalArea::Circle { center: [0.0, 0.0], radius: -1.0 };
+        let neg = OperationalArea::Circle {
+            center: [0.0, 0.0],
+            radius: -1.0,
+        };
         assert_eq!(neg.validate(), Err(AreaError::BadRadius(-1.0)));
     }
 }

@@ -1,0 +1,142 @@
+//! Algorithm 1 of the paper: every UAV's contribution Δ_i(k) to the swarm's score.
+//!
+//! With J(k) the score of all current detections and J_cf,i(k) the score with UAV i's detections of step k
+//! replaced by its detections of step k−1 (everyone else's stay at k; no extra flight is needed):
+//!
+//! ```text
+//! Δ_i(k) = (J(k) − J_cf,i(k)) / max(‖W·(x_i(k) − x_i(k−1))‖, ε)      (paper, Algorithm 1 line 3)
+//! Δ_i(k) =  J(k) − J_cf,i(k)                                          (the authors' code)
+//! ```
+//!
+//! W weights metres against radians: ‖W·Δx‖² = Δx² + Δy² + (w_ψ·Δψ)², Δψ wrapped to (−π, π].
+//! The n counterfactuals reuse the scored scene (see `Scene::replacement_loss`): each costs work in
+//! proportion to the objects UAV i touches, not a full re-scoring.
+
+use crate::score::{Scene, ScoreConfig, ScoreError, ScoreReport, UavDetections};
+use convcao_proto::messages::Detection;
+use convcao_proto::{MonitorPose, UavId};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+
+/// How the difference J − J_cf,i becomes Δ_i.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "mode", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DeltaMode {
+    /// The paper: divided by the weighted step norm, guarded below by ε.
+    NormDivided {
+        /// w_ψ, metres per radian. 20 m/rad makes a full 10° yaw step weigh like a full 3.5 m step.
+        yaw_weight_m_per_rad: f64,
+        /// ε, weighted metres.
+        epsilon: f64,
+    },
+    /// The authors' code: the plain difference.
+    Undivided,
+}
+
+impl DeltaMode {
+    pub const PAPER: DeltaMode = DeltaMode::NormDivided {
+        yaw_weight_m_per_rad: 20.0,
+        epsilon: 0.05,
+    };
+
+    /// ‖W·(to − from)‖ for this mode's weight (the paper's weight when undivided, for reporting).
+    pub fn step_norm(&self, from: &MonitorPose, to: &MonitorPose) -> f64 {
+        let w = match *self {
+            DeltaMode::NormDivided {
+                yaw_weight_m_per_rad,
+                ..
+            } => yaw_weight_m_per_rad,
+            DeltaMode::Undivided => 20.0,
+        };
+        let (dx, dy, dpsi) = (to.x - from.x, to.y - from.y, to.yaw_difference(from));
+        (dx * dx + dy * dy + (w * dpsi) * (w * dpsi)).sqrt()
+    }
+
+    fn delta(&self, difference: f64, norm: f64) -> f64 {
+        match *self {
+            DeltaMode::NormDivided { epsilon, .. } => difference / norm.max(epsilon),
+            DeltaMode::Undivided => difference,
+        }
+    }
+}
+
+/// Parameters of Algorithm 1.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContributionConfig {
+    pub score: ScoreConfig,
+    pub delta: DeltaMode,
+}
+
+impl Default for ContributionConfig {
+    fn default() -> Self {
+        Self {
+            score: ScoreConfig::default(),
+            delta: DeltaMode::PAPER,
+        }
+    }
+}
+
+/// What one UAV reported for one step: x_i(k) and y_i(k).
+#[derive(Debug, Clone, Copy)]
+pub struct UavStep<'a> {
+    pub uav: UavId,
+    pub pose: MonitorPose,
+    pub detections: &'a [Detection],
+}
+
+/// Algorithm 1's output for one UAV.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UavContribution {
+    pub uav: UavId,
+    /// J_cf,i(k); without a previous step, J with UAV i left out.
+    pub counterfactual_j: f64,
+    /// ‖W·(x_i(k) − x_i(k−1))‖, when UAV i has a previous step.
+    pub step_norm: Option<f64>,
+    /// Δ_i(k), when UAV i has a previous step.
+    pub delta: Option<f64>,
+}
+
+/// J(k) and every Δ_i(k).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepScore {
+    pub report: ScoreReport,
+    /// One entry per current UAV, in increasing id order.
+    pub contributions: Vec<UavContribution>,
+}
+
+/// Runs Algorithm 1 on the current and previous steps. UAVs only in `previous` (they left) are ignored;
+/// UAVs only in `current` (they joined) get no Δ.
+pub fn contributions(
+    current: &[UavStep<'_>],
+    previous: &[UavStep<'_>],
+    config: &ContributionConfig,
+) -> Result<StepScore, ScoreError> {
+    let views: Vec<UavDetections<'_>> = current
+        .iter()
+        .map(|u| UavDetections {
+            uav: u.uav,
+            detections: u.detections,
+        })
+        .collect();
+    let scene = Scene::new(&views, &config.score)?;
+    let before: HashMap<UavId, &UavStep<'_>> = previous.iter().map(|u| (u.uav, u)).collect();
+    let j = scene.report().j;
+    let mut out: Vec<UavContribution> = Vec::with_capacity(current.len());
+    for now in current {
+        let prev = before.get(&now.uav);
+        let loss = scene.replacement_loss(now.uav, prev.map_or(&[][..], |p| p.detections))?;
+        let step_norm = prev.map(|p| config.delta.step_norm(&p.pose, &now.pose));
+        out.push(UavContribution {
+            uav: now.uav,
+            counterfactual_j: j - loss,
+            step_norm,
+            delta: step_norm.map(|norm| config.delta.delta(loss, norm)),
+        });
+    }
+    out.sort_by_key(|c| c.uav);
+    Ok(StepScore {
+        report: scene.report().clone(),
+        contributions: out,
+    })
+}

@@ -1,0 +1,289 @@
+//! Algorithm 2 of the paper: the distributed decision of one UAV.
+//!
+//! Each step k, with Δ_i(k) from the coordinator for the pose x_i(k) the UAV measured at:
+//!
+//! 1. J_i(k) = J_i(k−1) + Δ_i(k)                       — the UAV's local objective ([`Cao::observe`]);
+//! 2. Ĵ_i(x) = θᵀφ(x), φ a cubic polynomial            — see [`basis`];
+//! 3. θ* = argmin Σ_{last T} (θᵀφ(x_i(ℓ)) − J_i(ℓ))²   — see [`estimator`];
+//! 4. δx^(1..m): m random perturbations, planar offset in a disc of radius ρ and yaw change within ±ψ̄
+//!    (see [`perturb`]);
+//! 5. drop the candidates x_i(k) + α(k)·δx^(j) that break a constraint;
+//! 6. j* = argmax_j Ĵ_i(x_i(k) + α(k)·δx^(j));
+//! 7. x_i(k+1) = x_i(k) + α(k)·δx^(j*), or x_i(k) when no candidate is valid ([`Cao::decide`]).
+//!
+//! Defaults are the paper's: T = 30, m = 40, ρ = 3.5 m, ψ̄ = 10°, α(k) = 1.1 − k/300 (floored at 0.1), cubic φ.
+//! [`CaoParams::authors_code`] gives what the authors' Python code does instead, for comparison.
+//! Every random draw comes from the generator seeded in [`Cao::new`]: same seed, same decisions.
+
+pub mod basis;
+pub mod estimator;
+pub mod perturb;
+
+use crate::constraints::{Constraints, Violation};
+use basis::{Basis, BasisConfig, Normalisation, YawEncoding};
+use convcao_proto::MonitorPose;
+use estimator::Estimator;
+use perturb::{AlphaSchedule, DiscSampling};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+use thiserror::Error;
+
+/// Hyper-parameters of Algorithm 2.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaoParams {
+    /// T: samples in the estimator's window.
+    pub window: usize,
+    /// m: perturbations drawn per step.
+    pub candidates: usize,
+    /// ρ: radius of the planar perturbation disc at α = 1, metres.
+    pub step_m: f64,
+    /// ψ̄: largest yaw change at α = 1, radians.
+    pub yaw_step_rad: f64,
+    pub alpha: AlphaSchedule,
+    pub sampling: DiscSampling,
+    pub basis: BasisConfig,
+    /// λ: ridge weight per sample; 0 for minimum-norm least squares.
+    pub ridge: f64,
+}
+
+impl Default for CaoParams {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+/// Why a parameter set was refused.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("algorithm parameter `{field}`: {reason}")]
+pub struct ParamError {
+    pub field: &'static str,
+    pub reason: String,
+}
+
+impl CaoParams {
+    /// The paper's settings (RA-L 2020, Sec. IV).
+    pub fn paper() -> Self {
+        Self {
+            window: 30,
+            candidates: 40,
+            step_m: 3.5,
+            yaw_step_rad: 10f64.to_radians(),
+            alpha: AlphaSchedule::PAPER,
+            sampling: DiscSampling::AreaUniform,
+            basis: BasisConfig::default(),
+            ridge: 1e-3,
+        }
+    }
+
+    /// What the authors' code does (see `shared/reference/original-code-notes.md` §5): 70 candidates,
+    /// radius-uniform offsets, yaw within ±5°·α, α = linspace(1, 0.1, steps), raw unnormalised features,
+    /// raw yaw, unregularised minimum-norm least squares. (Δ undivided is the coordinator's side.)
+    pub fn authors_code(steps: u64) -> Self {
+        Self {
+            window: 30,
+            candidates: 70,
+            step_m: 3.5,
+            yaw_step_rad: 5f64.to_radians(),
+            alpha: AlphaSchedule::Linear {
+                from: 1.0,
+                to: 0.1,
+                steps,
+            },
+            sampling: DiscSampling::RadiusUniform,
+            basis: BasisConfig {
+                degree: 3,
+                yaw: YawEncoding::Raw,
+                normalisation: Normalisation::Raw,
+            },
+            ridge: 0.0,
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let bad = |field, reason: String| Err(ParamError { field, reason });
+        if !(1..=10_000).contains(&self.window) {
+            return bad("window", format!("{} is outside 1..=10000", self.window));
+        }
+        if !(1..=100_000).contains(&self.candidates) {
+            return bad(
+                "candidates",
+                format!("{} is outside 1..=100000", self.candidates),
+            );
+        }
+        if !(self.step_m > 0.0 && self.step_m <= 1000.0) {
+            return bad("step_m", format!("{} is not in (0, 1000] m", self.step_m));
+        }
+        if !(self.yaw_step_rad >= 0.0 && self.yaw_step_rad <= std::f64::consts::PI) {
+            return bad(
+                "yaw_step_rad",
+                format!("{} is not in [0, π]", self.yaw_step_rad),
+            );
+        }
+        if !(self.alpha.minimum() > 0.0
+            && self.alpha.alpha(0).is_finite()
+            && self.alpha.alpha(0) <= 10.0)
+        {
+            return bad(
+                "alpha",
+                format!("{:?} must stay within (0, 10]", self.alpha),
+            );
+        }
+        if !(1..=6).contains(&self.basis.degree) {
+            return bad(
+                "basis.degree",
+                format!("{} is outside 1..=6", self.basis.degree),
+            );
+        }
+        if !(self.ridge >= 0.0 && self.ridge.is_finite()) {
+            return bad(
+                "ridge",
+                format!("{} is not a finite non-negative number", self.ridge),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// What one decision did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Decision {
+    /// x_i(k+1).
+    pub target: MonitorPose,
+    /// True when no candidate was valid and the UAV holds its pose.
+    pub held: bool,
+    /// Ĵ_i(x_i(k+1)); Ĵ_i(x_i(k)) when holding.
+    pub predicted: f64,
+    /// α(k) used.
+    pub alpha: f64,
+    /// Candidates that passed every constraint.
+    pub valid: usize,
+    /// Candidates refused, by the first constraint they broke.
+    pub rejected: Vec<(Violation, usize)>,
+}
+
+/// The state of Algorithm 2 on one UAV.
+#[derive(Debug, Clone)]
+pub struct Cao {
+    params: CaoParams,
+    rng: ChaCha8Rng,
+    /// Decisions made so far: the k of α(k).
+    k: u64,
+    /// J_i of the latest sample.
+    local_objective: f64,
+    /// The last T samples (x_i(ℓ), J_i(ℓ)).
+    window: VecDeque<(MonitorPose, f64)>,
+    started: bool,
+}
+
+impl Cao {
+    pub fn new(params: CaoParams, seed: u64) -> Result<Self, ParamError> {
+        params.validate()?;
+        Ok(Self {
+            params,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            k: 0,
+            local_objective: 0.0,
+            window: VecDeque::with_capacity(params.window + 1),
+            started: false,
+        })
+    }
+
+    pub fn params(&self) -> &CaoParams {
+        &self.params
+    }
+
+    /// Decisions made so far.
+    pub fn step(&self) -> u64 {
+        self.k
+    }
+
+    /// J_i after the latest observation.
+    pub fn local_objective(&self) -> f64 {
+        self.local_objective
+    }
+
+    /// Samples in the estimator's window.
+    pub fn samples(&self) -> usize {
+        self.window.len()
+    }
+
+    /// Line 1: records J_i(k) = J_i(k−1) + Δ_i(k) at the pose `pose` = x_i(k) the measurement was taken from.
+    ///
+    /// The first observation of a run has no Δ (the UAV has no previous step) and anchors J_i at 0: only
+    /// differences of J_i matter to the argmax, and the constant is absorbed by θ's constant term. A missing or
+    /// non-finite Δ later (a late or lost message) records nothing. Returns whether a sample was recorded.
+    pub fn observe(&mut self, pose: MonitorPose, delta: Option<f64>) -> bool {
+        if !pose.is_finite() {
+            return false;
+        }
+        match delta {
+            Some(d) if d.is_finite() && self.started => self.local_objective += d,
+            None if !self.started => self.local_objective = 0.0,
+            _ => return false,
+        }
+        self.started = true;
+        self.window.push_back((pose, self.local_objective));
+        while self.window.len() > self.params.window {
+            self.window.pop_front();
+        }
+        true
+    }
+
+    /// Lines 2–7: fits Ĵ_i, draws m candidates around `current` = x_i(k), and returns the best valid one.
+    pub fn decide(&mut self, current: MonitorPose, constraints: &Constraints<'_>) -> Decision {
+        let p = self.params;
+        let alpha = p.alpha.alpha(self.k);
+        self.k += 1;
+        let (radius, yaw_range) = (p.step_m * alpha, p.yaw_step_rad * alpha);
+        let samples: Vec<(MonitorPose, f64)> = self.window.iter().copied().collect();
+        let poses: Vec<MonitorPose> = samples.iter().map(|s| s.0).collect();
+        let basis = Basis::new(
+            &p.basis,
+            current,
+            &poses,
+            p.step_m,
+            p.yaw_step_rad.max(1e-3),
+        );
+        let estimator = Estimator::fit(basis, &samples, p.ridge);
+
+        let mut best: Option<(MonitorPose, f64)> = None;
+        let mut rejected: Vec<(Violation, usize)> = Vec::new();
+        let mut valid = 0;
+        for _ in 0..p.candidates {
+            let d = perturb::draw(&mut self.rng, p.sampling, radius, yaw_range);
+            let candidate =
+                MonitorPose::new(current.x + d.dx, current.y + d.dy, current.yaw + d.dyaw);
+            match constraints.check(&current, &candidate, radius, yaw_range) {
+                Ok(()) => {
+                    valid += 1;
+                    let value = estimator.predict(&candidate);
+                    if value.is_finite() && best.is_none_or(|(_, b)| value > b) {
+                        best = Some((candidate, value));
+                    }
+                }
+                Err(v) => match rejected.iter_mut().find(|(w, _)| *w == v) {
+                    Some((_, n)) => *n += 1,
+                    None => rejected.push((v, 1)),
+                },
+            }
+        }
+        let (target, predicted, held) = match best {
+            Some((c, v)) => (c, v, false),
+            None => (current, estimator.predict(&current), true),
+        };
+        Decision {
+            target,
+            held,
+            predicted,
+            alpha,
+            valid,
+            rejected,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -20,11 +20,7 @@ pub struct ConstraintConfig {
 
 impl Default for ConstraintConfig {
     fn default() -> Self {
-        Self {
-            area_margin_m: 1.0,
-            obstacle_clearance_m: 3.0,
-            min_separation_m: 3.0,
-        }
+        Self { area_margin_m: 1.0, obstacle_clearance_m: 3.0, min_separation_m: 3.0 }
     }
 }
 
@@ -68,24 +64,14 @@ impl Constraints<'_> {
         if to.yaw_difference(from).abs() > max_yaw_step_rad * (1.0 + 1e-9) {
             return Err(Violation::YawStepTooLarge);
         }
-        if !self
-            .area
-            .contains_with_margin(to.x, to.y, self.config.area_margin_m)
-        {
+        if !self.area.contains_with_margin(to.x, to.y, self.config.area_margin_m) {
             return Err(Violation::OutsideArea);
         }
         let here = Point3::new(to.x, to.y, self.altitude_m);
-        if self
-            .obstacles
-            .within(&here, self.config.obstacle_clearance_m)
-        {
+        if self.obstacles.within(&here, self.config.obstacle_clearance_m) {
             return Err(Violation::TooCloseToObstacle);
         }
-        if self
-            .others
-            .iter()
-            .any(|o| o.planar_distance(to) < self.config.min_separation_m)
-        {
+        if self.others.iter().any(|o| o.planar_distance(to) < self.config.min_separation_m) {
             return Err(Violation::TooCloseToUav);
         }
         Ok(())
@@ -172,10 +158,7 @@ mod tests {
     use super::*;
 
     fn setup() -> (OperationalArea, ObstacleMap) {
-        let area = OperationalArea::Circle {
-            center: [0.0, 0.0],
-            radius: 50.0,
-        };
+        let area = OperationalArea::Circle { center: [0.0, 0.0], radius: 50.0 };
         let mut obstacles = ObstacleMap::new();
         // A 20 m tall wall along x = 10, y ∈ [−5, 5], and low ground clutter near x = −10.
         obstacles.insert((0..=20).map(|i| Point3::new(10.0, -5.0 + i as f64 * 0.5, 20.0)));
@@ -198,34 +181,12 @@ mod tests {
         let ok = |from: MonitorPose, to: MonitorPose| c.check(&from, &to, 3.5, 0.2);
         assert_eq!(ok(at(0.0, 0.0), at(2.0, 2.0)), Ok(()));
         assert_eq!(ok(at(0.0, 0.0), at(3.0, 2.0)), Err(Violation::StepTooLong));
-        assert_eq!(
-            c.check(&at(0.0, 0.0), &MonitorPose::new(1.0, 0.0, 0.3), 3.5, 0.2),
-            Err(Violation::YawStepTooLarge)
-        );
-        assert_eq!(
-            ok(at(47.0, 0.0), at(49.5, 0.0)),
-            Err(Violation::OutsideArea),
-            "inside, but within the margin"
-        );
-        assert_eq!(
-            ok(at(5.0, 0.0), at(7.5, 0.0)),
-            Err(Violation::TooCloseToObstacle),
-            "2.5 m from a tall wall"
-        );
-        assert_eq!(
-            ok(at(4.0, 0.0), at(6.5, 0.0)),
-            Ok(()),
-            "3.5 m from the wall"
-        );
-        assert_eq!(
-            ok(at(-7.0, 0.0), at(-9.5, 0.0)),
-            Ok(()),
-            "over low clutter, 13 m below"
-        );
-        assert_eq!(
-            ok(at(0.0, 5.0), at(0.0, 8.0)),
-            Err(Violation::TooCloseToUav)
-        );
+        assert_eq!(c.check(&at(0.0, 0.0), &MonitorPose::new(1.0, 0.0, 0.3), 3.5, 0.2), Err(Violation::YawStepTooLarge));
+        assert_eq!(ok(at(47.0, 0.0), at(49.5, 0.0)), Err(Violation::OutsideArea), "inside, but within the margin");
+        assert_eq!(ok(at(5.0, 0.0), at(7.5, 0.0)), Err(Violation::TooCloseToObstacle), "2.5 m from a tall wall");
+        assert_eq!(ok(at(4.0, 0.0), at(6.5, 0.0)), Ok(()), "3.5 m from the wall");
+        assert_eq!(ok(at(-7.0, 0.0), at(-9.5, 0.0)), Ok(()), "over low clutter, 13 m below");
+        assert_eq!(ok(at(0.0, 5.0), at(0.0, 8.0)), Err(Violation::TooCloseToUav));
     }
 
     #[test]
@@ -240,18 +201,12 @@ mod tests {
         };
         let from = MonitorPose::new(0.0, 0.0, 175f64.to_radians());
         let to = MonitorPose::new(0.0, 0.0, -175f64.to_radians());
-        assert_eq!(
-            c.check(&from, &to, 3.5, 10f64.to_radians()),
-            Ok(()),
-            "10° across ±π is a 10° step"
-        );
+        assert_eq!(c.check(&from, &to, 3.5, 10f64.to_radians()), Ok(()), "10° across ±π is a 10° step");
     }
 
     #[test]
     fn polygon_area_with_margin() {
-        let area = OperationalArea::Polygon {
-            vertices: vec![[0.0, 0.0], [40.0, 0.0], [40.0, 20.0], [0.0, 20.0]],
-        };
+        let area = OperationalArea::Polygon { vertices: vec![[0.0, 0.0], [40.0, 0.0], [40.0, 20.0], [0.0, 20.0]] };
         let obstacles = ObstacleMap::new();
         let c = Constraints {
             config: ConstraintConfig::default(),
@@ -261,24 +216,14 @@ mod tests {
             others: &[],
         };
         let from = MonitorPose::new(20.0, 2.5, 0.0);
-        assert_eq!(
-            c.check(&from, &MonitorPose::new(20.0, 1.5, 0.0), 3.5, 0.2),
-            Ok(())
-        );
-        assert_eq!(
-            c.check(&from, &MonitorPose::new(20.0, 0.5, 0.0), 3.5, 0.2),
-            Err(Violation::OutsideArea)
-        );
+        assert_eq!(c.check(&from, &MonitorPose::new(20.0, 1.5, 0.0), 3.5, 0.2), Ok(()));
+        assert_eq!(c.check(&from, &MonitorPose::new(20.0, 0.5, 0.0), 3.5, 0.2), Err(Violation::OutsideArea));
     }
 
     #[test]
     fn obstacle_map_ignores_garbage_and_keeps_the_highest_point() {
         let mut m = ObstacleMap::new();
-        m.insert([
-            Point3::new(f64::NAN, 0.0, 5.0),
-            Point3::new(1.0, 1.0, 2.0),
-            Point3::new(1.1, 1.1, 15.0),
-        ]);
+        m.insert([Point3::new(f64::NAN, 0.0, 5.0), Point3::new(1.0, 1.0, 2.0), Point3::new(1.1, 1.1, 15.0)]);
         assert_eq!(m.len(), 1);
         assert!(m.within(&Point3::new(1.2, 1.2, 14.0), 0.5));
     }

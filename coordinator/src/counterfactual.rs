@@ -34,18 +34,12 @@ pub enum DeltaMode {
 }
 
 impl DeltaMode {
-    pub const PAPER: DeltaMode = DeltaMode::NormDivided {
-        yaw_weight_m_per_rad: 20.0,
-        epsilon: 0.05,
-    };
+    pub const PAPER: DeltaMode = DeltaMode::NormDivided { yaw_weight_m_per_rad: 20.0, epsilon: 0.05 };
 
     /// ‖W·(to − from)‖ for this mode's weight (the paper's weight when undivided, for reporting).
     pub fn step_norm(&self, from: &MonitorPose, to: &MonitorPose) -> f64 {
         let w = match *self {
-            DeltaMode::NormDivided {
-                yaw_weight_m_per_rad,
-                ..
-            } => yaw_weight_m_per_rad,
+            DeltaMode::NormDivided { yaw_weight_m_per_rad, .. } => yaw_weight_m_per_rad,
             DeltaMode::Undivided => 20.0,
         };
         let (dx, dy, dpsi) = (to.x - from.x, to.y - from.y, to.yaw_difference(from));
@@ -70,10 +64,7 @@ pub struct ContributionConfig {
 
 impl Default for ContributionConfig {
     fn default() -> Self {
-        Self {
-            score: ScoreConfig::default(),
-            delta: DeltaMode::PAPER,
-        }
+        Self { score: ScoreConfig::default(), delta: DeltaMode::PAPER }
     }
 }
 
@@ -112,13 +103,8 @@ pub fn contributions(
     previous: &[UavStep<'_>],
     config: &ContributionConfig,
 ) -> Result<StepScore, ScoreError> {
-    let views: Vec<UavDetections<'_>> = current
-        .iter()
-        .map(|u| UavDetections {
-            uav: u.uav,
-            detections: u.detections,
-        })
-        .collect();
+    let views: Vec<UavDetections<'_>> =
+        current.iter().map(|u| UavDetections { uav: u.uav, detections: u.detections }).collect();
     let scene = Scene::new(&views, &config.score)?;
     let before: HashMap<UavId, &UavStep<'_>> = previous.iter().map(|u| (u.uav, u)).collect();
     let j = scene.report().j;
@@ -135,8 +121,5 @@ pub fn contributions(
         });
     }
     out.sort_by_key(|c| c.uav);
-    Ok(StepScore {
-        report: scene.report().clone(),
-        contributions: out,
-    })
+    Ok(StepScore { report: scene.report().clone(), contributions: out })
 }

@@ -7,7 +7,5 @@
 pub mod counterfactual;
 pub mod score;
 
-pub use counterfactual::{
-    ContributionConfig, DeltaMode, StepScore, UavContribution, UavStep, contributions,
-};
+pub use counterfactual::{ContributionConfig, DeltaMode, StepScore, UavContribution, UavStep, contributions};
 pub use score::{Scene, ScoreConfig, ScoreError, ScoreReport, UavDetections, score};

@@ -11,49 +11,28 @@ type Swarm = Vec<(u32, Vec<Detection>)>;
 /// Detections crowded into a 12 m square so that matches, chains and near-ties are common. With `grid`,
 /// coordinates snap to 0.5 m so that exact distance ties happen too.
 fn detections(max: usize, grid: bool) -> impl Strategy<Value = Vec<Detection>> {
-    proptest::collection::vec(
-        (
-            0u16..2,
-            0.0f32..=1.0,
-            0.0f64..12.0,
-            0.0f64..12.0,
-            0.0f64..1.5,
-        ),
-        0..max,
+    proptest::collection::vec((0u16..2, 0.0f32..=1.0, 0.0f64..12.0, 0.0f64..12.0, 0.0f64..1.5), 0..max).prop_map(
+        move |v| {
+            v.into_iter()
+                .map(|(c, conf, x, y, z)| {
+                    let s = |a: f64| if grid { (a * 2.0).round() / 2.0 } else { a };
+                    Detection { class: ClassId(c), confidence: conf, point: Point3::new(s(x), s(y), s(z)) }
+                })
+                .collect()
+        },
     )
-    .prop_map(move |v| {
-        v.into_iter()
-            .map(|(c, conf, x, y, z)| {
-                let s = |a: f64| if grid { (a * 2.0).round() / 2.0 } else { a };
-                Detection {
-                    class: ClassId(c),
-                    confidence: conf,
-                    point: Point3::new(s(x), s(y), s(z)),
-                }
-            })
-            .collect()
-    })
 }
 
 /// One to five UAVs with scattered ids.
 fn swarm() -> impl Strategy<Value = Swarm> {
     any::<bool>().prop_flat_map(|grid| {
-        proptest::collection::vec(detections(10, grid), 1..6).prop_map(|v| {
-            v.into_iter()
-                .enumerate()
-                .map(|(i, d)| (i as u32 * 7 % 11, d))
-                .collect()
-        })
+        proptest::collection::vec(detections(10, grid), 1..6)
+            .prop_map(|v| v.into_iter().enumerate().map(|(i, d)| (i as u32 * 7 % 11, d)).collect())
     })
 }
 
 fn views(s: &Swarm) -> Vec<UavDetections<'_>> {
-    s.iter()
-        .map(|(u, d)| UavDetections {
-            uav: UavId(*u),
-            detections: d,
-        })
-        .collect()
+    s.iter().map(|(u, d)| UavDetections { uav: UavId(*u), detections: d }).collect()
 }
 
 fn j(s: &Swarm) -> f64 {
@@ -161,77 +140,33 @@ proptest! {
 
 #[test]
 fn delta_is_divided_by_the_weighted_step_norm() {
-    let car = |c: f32, x: f64| Detection {
-        class: ClassId::CAR,
-        confidence: c,
-        point: Point3::new(x, 0.0, 0.5),
-    };
+    let car = |c: f32, x: f64| Detection { class: ClassId::CAR, confidence: c, point: Point3::new(x, 0.0, 0.5) };
     let (old, new) = (vec![car(0.25, 0.0)], vec![car(0.25, 0.0), car(0.5, 20.0)]);
-    let now = [UavStep {
-        uav: UavId(1),
-        pose: MonitorPose::new(3.0, 4.0, 0.1),
-        detections: &new,
-    }];
-    let before = [UavStep {
-        uav: UavId(1),
-        pose: MonitorPose::new(0.0, 0.0, 0.0),
-        detections: &old,
-    }];
+    let now = [UavStep { uav: UavId(1), pose: MonitorPose::new(3.0, 4.0, 0.1), detections: &new }];
+    let before = [UavStep { uav: UavId(1), pose: MonitorPose::new(0.0, 0.0, 0.0), detections: &old }];
     let paper = contributions(&now, &before, &ContributionConfig::default()).unwrap();
     let c = &paper.contributions[0];
     let norm = (25.0f64 + (20.0f64 * 0.1).powi(2)).sqrt();
     assert!((c.step_norm.unwrap() - norm).abs() < 1e-12);
     assert!((c.delta.unwrap() - 0.5 / norm).abs() < 1e-12);
     assert!((c.counterfactual_j - 0.25).abs() < 1e-12);
-    let undivided = ContributionConfig {
-        delta: DeltaMode::Undivided,
-        ..Default::default()
-    };
+    let undivided = ContributionConfig { delta: DeltaMode::Undivided, ..Default::default() };
     let raw = contributions(&now, &before, &undivided).unwrap();
     assert!((raw.contributions[0].delta.unwrap() - 0.5).abs() < 1e-12);
 }
 
 #[test]
 fn a_new_member_has_no_delta_and_a_tiny_step_is_guarded() {
-    let car = [Detection {
-        class: ClassId::CAR,
-        confidence: 0.5,
-        point: Point3::new(0.0, 0.0, 0.5),
-    }];
-    let other = [Detection {
-        class: ClassId::CAR,
-        confidence: 0.25,
-        point: Point3::new(9.0, 0.0, 0.5),
-    }];
+    let car = [Detection { class: ClassId::CAR, confidence: 0.5, point: Point3::new(0.0, 0.0, 0.5) }];
+    let other = [Detection { class: ClassId::CAR, confidence: 0.25, point: Point3::new(9.0, 0.0, 0.5) }];
     let pose = MonitorPose::new(1.0, 1.0, 0.0);
-    let now = [
-        UavStep {
-            uav: UavId(0),
-            pose,
-            detections: &car,
-        },
-        UavStep {
-            uav: UavId(9),
-            pose,
-            detections: &car,
-        },
-    ];
-    let before = [UavStep {
-        uav: UavId(0),
-        pose,
-        detections: &other,
-    }];
+    let now = [UavStep { uav: UavId(0), pose, detections: &car }, UavStep { uav: UavId(9), pose, detections: &car }];
+    let before = [UavStep { uav: UavId(0), pose, detections: &other }];
     let out = contributions(&now, &before, &ContributionConfig::default()).unwrap();
     let (stayed, joined) = (&out.contributions[0], &out.contributions[1]);
     assert_eq!(stayed.step_norm, Some(0.0));
     // J = 0.5 (the shared car); with UAV 0's old view: 0.5 + 0.25. Δ = −0.25 / ε.
-    assert!(
-        (stayed.delta.unwrap() - (-0.25 / 0.05)).abs() < 1e-9,
-        "{stayed:?}"
-    );
+    assert!((stayed.delta.unwrap() - (-0.25 / 0.05)).abs() < 1e-9, "{stayed:?}");
     assert_eq!(joined.delta, None);
-    assert_eq!(
-        joined.counterfactual_j, 0.5,
-        "J without UAV 9 loses nothing: UAV 0 sees the car too"
-    );
+    assert_eq!(joined.counterfactual_j, 0.5, "J without UAV 9 loses nothing: UAV 0 sees the car too");
 }

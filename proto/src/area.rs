@@ -58,10 +58,7 @@ impl OperationalArea {
                 if n > MAX_POLYGON_VERTICES {
                     return Err(AreaError::TooManyVertices(n));
                 }
-                if vertices
-                    .iter()
-                    .any(|v| !(v[0].is_finite() && v[1].is_finite()))
-                {
+                if vertices.iter().any(|v| !(v[0].is_finite() && v[1].is_finite())) {
                     return Err(AreaError::NonFinite);
                 }
                 for i in 0..n {
@@ -129,19 +126,14 @@ impl OperationalArea {
     /// Axis-aligned bounding box as ([min x, min y], [max x, max y]).
     pub fn bounding_box(&self) -> ([f64; 2], [f64; 2]) {
         match self {
-            Self::Circle { center, radius } => (
-                [center[0] - radius, center[1] - radius],
-                [center[0] + radius, center[1] + radius],
-            ),
-            Self::Polygon { vertices } => vertices.iter().fold(
-                ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
-                |(lo, hi), v| {
-                    (
-                        [lo[0].min(v[0]), lo[1].min(v[1])],
-                        [hi[0].max(v[0]), hi[1].max(v[1])],
-                    )
-                },
-            ),
+            Self::Circle { center, radius } => {
+                ([center[0] - radius, center[1] - radius], [center[0] + radius, center[1] + radius])
+            }
+            Self::Polygon { vertices } => {
+                vertices.iter().fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), v| {
+                    ([lo[0].min(v[0]), lo[1].min(v[1])], [hi[0].max(v[0]), hi[1].max(v[1])])
+                })
+            }
         }
     }
 }
@@ -153,11 +145,7 @@ fn edge(vertices: &[[f64; 2]], i: usize) -> ([f64; 2], [f64; 2]) {
 fn point_segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let (abx, aby) = (b[0] - a[0], b[1] - a[1]);
     let len2 = abx * abx + aby * aby;
-    let t = if len2 > 0.0 {
-        (((p[0] - a[0]) * abx + (p[1] - a[1]) * aby) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
+    let t = if len2 > 0.0 { (((p[0] - a[0]) * abx + (p[1] - a[1]) * aby) / len2).clamp(0.0, 1.0) } else { 0.0 };
     (p[0] - (a[0] + t * abx)).hypot(p[1] - (a[1] + t * aby))
 }
 
@@ -171,17 +159,11 @@ fn segments_cross((p1, p2): ([f64; 2], [f64; 2]), (q1, q2): ([f64; 2], [f64; 2])
     let d2 = cross(q1, q2, p2);
     let d3 = cross(p1, p2, q1);
     let d4 = cross(p1, p2, q2);
-    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
-        && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
-    {
+    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0)) {
         return true;
     }
     let on = |a: [f64; 2], b: [f64; 2], p: [f64; 2], d: f64| {
-        d == 0.0
-            && p[0] >= a[0].min(b[0])
-            && p[0] <= a[0].max(b[0])
-            && p[1] >= a[1].min(b[1])
-            && p[1] <= a[1].max(b[1])
+        d == 0.0 && p[0] >= a[0].min(b[0]) && p[0] <= a[0].max(b[0]) && p[1] >= a[1].min(b[1]) && p[1] <= a[1].max(b[1])
     };
     on(q1, q2, p1, d1) || on(q1, q2, p2, d2) || on(p1, p2, q1, d3) || on(p1, p2, q2, d4)
 }
@@ -191,17 +173,12 @@ mod tests {
     use super::*;
 
     fn square() -> OperationalArea {
-        OperationalArea::Polygon {
-            vertices: vec![[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]],
-        }
+        OperationalArea::Polygon { vertices: vec![[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]] }
     }
 
     #[test]
     fn circle_of_paper_area_one() {
-        let a = OperationalArea::Circle {
-            center: [0.0, 0.0],
-            radius: 70.0,
-        };
+        let a = OperationalArea::Circle { center: [0.0, 0.0], radius: 70.0 };
         assert!(a.validate().is_ok());
         assert!((a.area_m2() - 15_393.8).abs() < 0.1);
         assert!(a.contains_with_margin(0.0, 65.0, 4.9));
@@ -244,30 +221,15 @@ mod tests {
 
     #[test]
     fn bad_areas_are_refused_with_a_reason() {
-        let bow_tie = OperationalArea::Polygon {
-            vertices: vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]],
-        };
-        assert!(matches!(
-            bow_tie.validate(),
-            Err(AreaError::SelfIntersecting(..))
-        ));
-        let two = OperationalArea::Polygon {
-            vertices: vec![[0.0, 0.0], [1.0, 1.0]],
-        };
+        let bow_tie = OperationalArea::Polygon { vertices: vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]] };
+        assert!(matches!(bow_tie.validate(), Err(AreaError::SelfIntersecting(..))));
+        let two = OperationalArea::Polygon { vertices: vec![[0.0, 0.0], [1.0, 1.0]] };
         assert_eq!(two.validate(), Err(AreaError::TooFewVertices(2)));
-        let line = OperationalArea::Polygon {
-            vertices: vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]],
-        };
+        let line = OperationalArea::Polygon { vertices: vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]] };
         assert!(line.validate().is_err());
-        let nan = OperationalArea::Circle {
-            center: [f64::NAN, 0.0],
-            radius: 1.0,
-        };
+        let nan = OperationalArea::Circle { center: [f64::NAN, 0.0], radius: 1.0 };
         assert_eq!(nan.validate(), Err(AreaError::NonFinite));
-        let neg = OperationalArea::Circle {
-            center: [0.0, 0.0],
-            radius: -1.0,
-        };
+        let neg = OperationalArea::Circle { center: [0.0, 0.0], radius: -1.0 };
         assert_eq!(neg.validate(), Err(AreaError::BadRadius(-1.0)));
     }
 }

@@ -29,9 +29,7 @@ impl ClassId {
 
     /// Parses a well-known class name.
     pub fn from_name(name: &str) -> Option<ClassId> {
-        Self::OF_INTEREST
-            .into_iter()
-            .find(|c| c.name() == Some(name))
+        Self::OF_INTEREST.into_iter().find(|c| c.name() == Some(name))
     }
 }
 

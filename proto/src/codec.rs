@@ -52,11 +52,7 @@ pub enum DecodeError {
     #[error("payload holds message kind {got}, expected {expected:?}")]
     WrongKind { got: u8, expected: MessageKind },
     #[error("payload of {len} bytes exceeds the {max}-byte limit for {kind:?}")]
-    Oversized {
-        len: usize,
-        max: usize,
-        kind: MessageKind,
-    },
+    Oversized { len: usize, max: usize, kind: MessageKind },
     #[error("body does not decode: {0}")]
     Malformed(String),
     #[error("{0} trailing bytes after the body")]
@@ -112,21 +108,14 @@ pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, DecodeError> {
         return Err(DecodeError::Version { got: version });
     }
     if bytes[4] != M::KIND as u8 {
-        return Err(DecodeError::WrongKind {
-            got: bytes[4],
-            expected: M::KIND,
-        });
+        return Err(DecodeError::WrongKind { got: bytes[4], expected: M::KIND });
     }
     if bytes.len() > M::MAX_BYTES {
-        return Err(DecodeError::Oversized {
-            len: bytes.len(),
-            max: M::MAX_BYTES,
-            kind: M::KIND,
-        });
+        return Err(DecodeError::Oversized { len: bytes.len(), max: M::MAX_BYTES, kind: M::KIND });
     }
     let body = &bytes[HEADER_LEN..];
-    let (message, read): (M, usize) = bincode::serde::decode_from_slice(body, config())
-        .map_err(|e| DecodeError::Malformed(e.to_string()))?;
+    let (message, read): (M, usize) =
+        bincode::serde::decode_from_slice(body, config()).map_err(|e| DecodeError::Malformed(e.to_string()))?;
     if read != body.len() {
         return Err(DecodeError::TrailingBytes(body.len() - read));
     }

@@ -55,11 +55,7 @@ pub struct MonitorPose {
 
 impl MonitorPose {
     pub fn new(x: f64, y: f64, yaw: f64) -> Self {
-        Self {
-            x,
-            y,
-            yaw: wrap_angle(yaw),
-        }
+        Self { x, y, yaw: wrap_angle(yaw) }
     }
 
     pub fn is_finite(&self) -> bool {

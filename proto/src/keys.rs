@@ -35,14 +35,8 @@ impl RunName {
     pub fn new(name: &str) -> Result<Self, KeyError> {
         let ok = !name.is_empty()
             && name.len() <= 64
-            && name
-                .bytes()
-                .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
-        if ok {
-            Ok(Self(name.to_owned()))
-        } else {
-            Err(KeyError::BadRunName(name.to_owned()))
-        }
+            && name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+        if ok { Ok(Self(name.to_owned())) } else { Err(KeyError::BadRunName(name.to_owned())) }
     }
 
     pub fn as_str(&self) -> &str {
@@ -74,9 +68,7 @@ impl Role {
     }
 
     fn parse(s: &str) -> Option<Role> {
-        [Role::Sim, Role::Agent, Role::Coordinator]
-            .into_iter()
-            .find(|r| r.as_str() == s)
+        [Role::Sim, Role::Agent, Role::Coordinator].into_iter().find(|r| r.as_str() == s)
     }
 }
 
@@ -88,9 +80,7 @@ pub struct Keys {
 
 impl Keys {
     pub fn new(run: &RunName) -> Self {
-        Self {
-            prefix: format!("{ROOT}/{run}"),
-        }
+        Self { prefix: format!("{ROOT}/{run}") }
     }
 
     /// `convcao/<run>/**`: everything of the run.
@@ -110,10 +100,7 @@ impl Keys {
     /// Parses a liveliness key back into role and id.
     pub fn parse_alive(&self, key: &str) -> Result<(Role, u32), KeyError> {
         let foreign = || KeyError::Foreign(key.to_owned());
-        let rest = key
-            .strip_prefix(&self.prefix)
-            .and_then(|r| r.strip_prefix("/alive/"))
-            .ok_or_else(foreign)?;
+        let rest = key.strip_prefix(&self.prefix).and_then(|r| r.strip_prefix("/alive/")).ok_or_else(foreign)?;
         let (role, id) = rest.split_once('/').ok_or_else(foreign)?;
         let role = Role::parse(role).ok_or_else(foreign)?;
         let id = id.parse::<u32>().map_err(|_| foreign())?;
@@ -168,10 +155,7 @@ impl Keys {
     /// The UAV id in a key of the form `…/uav/<id>/…`, checked against this run's prefix.
     pub fn uav_of(&self, key: &str) -> Result<UavId, KeyError> {
         let foreign = || KeyError::Foreign(key.to_owned());
-        let rest = key
-            .strip_prefix(&self.prefix)
-            .and_then(|r| r.strip_prefix("/uav/"))
-            .ok_or_else(foreign)?;
+        let rest = key.strip_prefix(&self.prefix).and_then(|r| r.strip_prefix("/uav/")).ok_or_else(foreign)?;
         let id = rest.split('/').next().ok_or_else(foreign)?;
         id.parse::<u32>().map(UavId).map_err(|_| foreign())
     }
@@ -201,12 +185,7 @@ mod tests {
         assert_eq!(keys.parse_alive(&alive), Ok((Role::Agent, 5)));
         assert!(keys.parse_alive("convcao/r1/alive/pilot/5").is_err());
         assert!(keys.parse_alive("convcao/r1/alive/agent/-1").is_err());
-        for k in [
-            keys.tick(),
-            keys.truth(),
-            keys.contributions(),
-            keys.command(UavId(0)),
-        ] {
+        for k in [keys.tick(), keys.truth(), keys.contributions(), keys.command(UavId(0))] {
             assert!(k.starts_with("convcao/r1/"));
         }
     }

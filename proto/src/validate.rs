@@ -12,10 +12,7 @@ pub struct ValidationError {
 
 impl ValidationError {
     pub fn new(field: &'static str, reason: impl Into<String>) -> Self {
-        Self {
-            field,
-            reason: reason.into(),
-        }
+        Self { field, reason: reason.into() }
     }
 }
 
@@ -26,11 +23,7 @@ pub trait Validate {
 
 /// Fails unless `v` is finite.
 pub fn finite(field: &'static str, v: f64) -> Result<(), ValidationError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(ValidationError::new(field, format!("{v} is not finite")))
-    }
+    if v.is_finite() { Ok(()) } else { Err(ValidationError::new(field, format!("{v} is not finite"))) }
 }
 
 /// Fails unless `lo <= v <= hi` (which also rejects NaN).
@@ -38,23 +31,13 @@ pub fn in_range(field: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), Val
     if (lo..=hi).contains(&v) {
         Ok(())
     } else {
-        Err(ValidationError::new(
-            field,
-            format!("{v} is outside [{lo}, {hi}]"),
-        ))
+        Err(ValidationError::new(field, format!("{v} is outside [{lo}, {hi}]")))
     }
 }
 
 /// Fails when a list is longer than `max`.
 pub fn at_most(field: &'static str, len: usize, max: usize) -> Result<(), ValidationError> {
-    if len <= max {
-        Ok(())
-    } else {
-        Err(ValidationError::new(
-            field,
-            format!("{len} items, limit {max}"),
-        ))
-    }
+    if len <= max { Ok(()) } else { Err(ValidationError::new(field, format!("{len} items, limit {max}"))) }
 }
 
 /// Largest coordinate magnitude accepted anywhere, metres: far beyond any city, small enough that squared

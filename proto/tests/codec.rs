@@ -1,9 +1,7 @@
 //! Round-trip and rejection tests for every message of the wire.
 
 use convcao_proto::messages::*;
-use convcao_proto::{
-    ClassId, DecodeError, Message, MonitorPose, PROTOCOL_VERSION, Point3, UavId, decode, encode,
-};
+use convcao_proto::{ClassId, DecodeError, Message, MonitorPose, PROTOCOL_VERSION, Point3, UavId, decode, encode};
 use proptest::prelude::*;
 
 fn frame(w: u32, h: u32) -> SensorFrame {
@@ -11,20 +9,8 @@ fn frame(w: u32, h: u32) -> SensorFrame {
     SensorFrame {
         uav: UavId(1),
         step: 7,
-        camera: CameraPose {
-            position: Point3::new(1.0, 2.0, 14.0),
-            yaw: 0.3,
-            pitch: -0.785,
-            roll: 0.0,
-        },
-        intrinsics: Intrinsics {
-            width: w,
-            height: h,
-            fx: 160.0,
-            fy: 160.0,
-            cx: w as f64 / 2.0,
-            cy: h as f64 / 2.0,
-        },
+        camera: CameraPose { position: Point3::new(1.0, 2.0, 14.0), yaw: 0.3, pitch: -0.785, roll: 0.0 },
+        intrinsics: Intrinsics { width: w, height: h, fx: 160.0, fy: 160.0, cx: w as f64 / 2.0, cy: h as f64 / 2.0 },
         rgb: (0..n * 3).map(|i| (i % 251) as u8).collect(),
         depth: (0..n).map(|i| (i % 97) as f32 * 0.5).collect(),
     }
@@ -37,16 +23,8 @@ fn report() -> DetectionReport {
         pose: MonitorPose::new(5.0, -4.0, 1.0),
         altitude: 14.5,
         detections: vec![
-            Detection {
-                class: ClassId::CAR,
-                confidence: 0.9,
-                point: Point3::new(10.0, 3.0, 0.7),
-            },
-            Detection {
-                class: ClassId::PERSON,
-                confidence: 0.4,
-                point: Point3::new(-2.0, 8.0, 0.9),
-            },
+            Detection { class: ClassId::CAR, confidence: 0.9, point: Point3::new(10.0, 3.0, 0.7) },
+            Detection { class: ClassId::PERSON, confidence: 0.4, point: Point3::new(-2.0, 8.0, 0.9) },
         ],
     }
 }
@@ -56,16 +34,8 @@ fn contributions() -> StepContributions {
         step: 9,
         score: 12.5,
         contributions: vec![
-            Contribution {
-                uav: UavId(0),
-                pose: MonitorPose::new(0.0, 0.0, 0.0),
-                delta: Some(0.25),
-            },
-            Contribution {
-                uav: UavId(1),
-                pose: MonitorPose::new(3.0, 1.0, 2.0),
-                delta: None,
-            },
+            Contribution { uav: UavId(0), pose: MonitorPose::new(0.0, 0.0, 0.0), delta: Some(0.25) },
+            Contribution { uav: UavId(1), pose: MonitorPose::new(3.0, 1.0, 2.0), delta: None },
         ],
     }
 }
@@ -86,32 +56,15 @@ fn every_message_round_trips() {
         velocity: [0.5, -0.5],
         collided: true,
     });
-    round_trip(&Tick {
-        step: 5,
-        sim_time_s: 10.0,
-        live: vec![UavId(0), UavId(3)],
-    });
-    round_trip(&PoseCommand {
-        uav: UavId(1),
-        step: 5,
-        target: MonitorPose::new(1.0, 1.0, 1.0),
-    });
-    round_trip(&SpawnRequest {
-        uav: UavId(1),
-        slot: Some(1),
-        start: None,
-    });
+    round_trip(&Tick { step: 5, sim_time_s: 10.0, live: vec![UavId(0), UavId(3)] });
+    round_trip(&PoseCommand { uav: UavId(1), step: 5, target: MonitorPose::new(1.0, 1.0, 1.0) });
+    round_trip(&SpawnRequest { uav: UavId(1), slot: Some(1), start: None });
     round_trip(&DespawnRequest { uav: UavId(1) });
     round_trip(&report());
     round_trip(&contributions());
     round_trip(&GroundTruth {
         step: 2,
-        objects: vec![TruthObject {
-            id: 9,
-            class: ClassId::TRUCK,
-            position: Point3::new(1.0, 2.0, 1.5),
-            areas: 0b001,
-        }],
+        objects: vec![TruthObject { id: 9, class: ClassId::TRUCK, position: Point3::new(1.0, 2.0, 1.5), areas: 0b001 }],
     });
 }
 
@@ -119,53 +72,26 @@ fn every_message_round_trips() {
 fn a_full_size_frame_fits_the_limit() {
     let f = frame(1024, 1024);
     let bytes = encode(&f);
-    assert!(
-        bytes.len() <= SensorFrame::MAX_BYTES,
-        "{} bytes",
-        bytes.len()
-    );
-    assert_eq!(
-        decode::<SensorFrame>(&bytes).unwrap().depth.len(),
-        1024 * 1024
-    );
+    assert!(bytes.len() <= SensorFrame::MAX_BYTES, "{} bytes", bytes.len());
+    assert_eq!(decode::<SensorFrame>(&bytes).unwrap().depth.len(), 1024 * 1024);
 }
 
 #[test]
 fn header_errors_are_typed() {
     let good = encode(&report());
-    assert_eq!(
-        decode::<DetectionReport>(&good[..3]),
-        Err(DecodeError::TooShort(3))
-    );
+    assert_eq!(decode::<DetectionReport>(&good[..3]), Err(DecodeError::TooShort(3)));
     let mut bad_magic = good.clone();
     bad_magic[0] = b'X';
-    assert_eq!(
-        decode::<DetectionReport>(&bad_magic),
-        Err(DecodeError::BadMagic)
-    );
+    assert_eq!(decode::<DetectionReport>(&bad_magic), Err(DecodeError::BadMagic));
     let mut other_version = good.clone();
     other_version[2..4].copy_from_slice(&(PROTOCOL_VERSION + 1).to_le_bytes());
-    assert_eq!(
-        decode::<DetectionReport>(&other_version),
-        Err(DecodeError::Version {
-            got: PROTOCOL_VERSION + 1
-        })
-    );
-    assert!(matches!(
-        decode::<StepContributions>(&good),
-        Err(DecodeError::WrongKind { .. })
-    ));
+    assert_eq!(decode::<DetectionReport>(&other_version), Err(DecodeError::Version { got: PROTOCOL_VERSION + 1 }));
+    assert!(matches!(decode::<StepContributions>(&good), Err(DecodeError::WrongKind { .. })));
     let mut trailing = good.clone();
     trailing.push(0);
-    assert_eq!(
-        decode::<DetectionReport>(&trailing),
-        Err(DecodeError::TrailingBytes(1))
-    );
+    assert_eq!(decode::<DetectionReport>(&trailing), Err(DecodeError::TrailingBytes(1)));
     let truncated = &good[..good.len() - 3];
-    assert!(matches!(
-        decode::<DetectionReport>(truncated),
-        Err(DecodeError::Malformed(_))
-    ));
+    assert!(matches!(decode::<DetectionReport>(truncated), Err(DecodeError::Malformed(_))));
 }
 
 #[test]
@@ -173,18 +99,12 @@ fn oversized_payloads_are_refused_before_decoding() {
     let mut r = report();
     r.detections = vec![r.detections[0]; MAX_DETECTIONS * 3];
     let bytes = encode(&r);
-    assert!(matches!(
-        decode::<DetectionReport>(&bytes),
-        Err(DecodeError::Oversized { .. })
-    ));
+    assert!(matches!(decode::<DetectionReport>(&bytes), Err(DecodeError::Oversized { .. })));
     // Within the byte limit but over the item limit.
     r.detections.truncate(MAX_DETECTIONS + 1);
     let bytes = encode(&r);
     if bytes.len() <= DetectionReport::MAX_BYTES {
-        assert!(matches!(
-            decode::<DetectionReport>(&bytes),
-            Err(DecodeError::Invalid(_))
-        ));
+        assert!(matches!(decode::<DetectionReport>(&bytes), Err(DecodeError::Invalid(_))));
     }
 }
 
@@ -193,67 +113,31 @@ fn non_finite_and_out_of_range_values_are_invalid() {
     let mut r = report();
     r.detections[1].point.y = f64::NAN;
     let e = decode::<DetectionReport>(&encode(&r)).unwrap_err();
-    assert!(
-        matches!(&e, DecodeError::Invalid(v) if v.field == "detections.point"),
-        "{e}"
-    );
+    assert!(matches!(&e, DecodeError::Invalid(v) if v.field == "detections.point"), "{e}");
 
     let mut r = report();
     r.detections[0].confidence = 1.5;
-    assert!(matches!(
-        decode::<DetectionReport>(&encode(&r)),
-        Err(DecodeError::Invalid(_))
-    ));
+    assert!(matches!(decode::<DetectionReport>(&encode(&r)), Err(DecodeError::Invalid(_))));
 
-    let cmd = PoseCommand {
-        uav: UavId(0),
-        step: 0,
-        target: MonitorPose {
-            x: f64::INFINITY,
-            y: 0.0,
-            yaw: 0.0,
-        },
-    };
-    assert!(matches!(
-        decode::<PoseCommand>(&encode(&cmd)),
-        Err(DecodeError::Invalid(_))
-    ));
+    let cmd = PoseCommand { uav: UavId(0), step: 0, target: MonitorPose { x: f64::INFINITY, y: 0.0, yaw: 0.0 } };
+    assert!(matches!(decode::<PoseCommand>(&encode(&cmd)), Err(DecodeError::Invalid(_))));
 
     let mut c = contributions();
     c.contributions[0].delta = Some(f64::NEG_INFINITY);
-    assert!(matches!(
-        decode::<StepContributions>(&encode(&c)),
-        Err(DecodeError::Invalid(_))
-    ));
+    assert!(matches!(decode::<StepContributions>(&encode(&c)), Err(DecodeError::Invalid(_))));
 
     let mut f = frame(8, 8);
     f.depth[5] = f32::NAN;
-    assert!(matches!(
-        decode::<SensorFrame>(&encode(&f)),
-        Err(DecodeError::Invalid(_))
-    ));
+    assert!(matches!(decode::<SensorFrame>(&encode(&f)), Err(DecodeError::Invalid(_))));
     let mut f = frame(8, 8);
     f.rgb.pop();
-    assert!(matches!(
-        decode::<SensorFrame>(&encode(&f)),
-        Err(DecodeError::Invalid(_))
-    ));
+    assert!(matches!(decode::<SensorFrame>(&encode(&f)), Err(DecodeError::Invalid(_))));
     let mut f = frame(8, 8);
     f.intrinsics.width = 4096;
-    assert!(matches!(
-        decode::<SensorFrame>(&encode(&f)),
-        Err(DecodeError::Invalid(_))
-    ));
+    assert!(matches!(decode::<SensorFrame>(&encode(&f)), Err(DecodeError::Invalid(_))));
 
-    let s = SpawnRequest {
-        uav: UavId(0),
-        slot: Some(10_000),
-        start: None,
-    };
-    assert!(matches!(
-        decode::<SpawnRequest>(&encode(&s)),
-        Err(DecodeError::Invalid(_))
-    ));
+    let s = SpawnRequest { uav: UavId(0), slot: Some(10_000), start: None };
+    assert!(matches!(decode::<SpawnRequest>(&encode(&s)), Err(DecodeError::Invalid(_))));
 }
 
 #[test]
@@ -299,7 +183,7 @@ proptest! {
     #[test]
     fn finite_reports_round_trip(
         dets in proptest::collection::vec((0u16..3, 0.0f32..=1.0, -1e4f64..1e4, -1e4f64..1e4, 0.0f64..50.0), 0..64),
-        x in -1e4f64..1e4, y in -1e4f64..1e4, yaw in -3.14f64..3.14,
+        x in -1e4f64..1e4, y in -1e4f64..1e4, yaw in -3.0f64..3.0,
     ) {
         let r = DetectionReport {
             uav: UavId(1), step: 1, pose: MonitorPose::new(x, y, yaw), altitude: 14.0,

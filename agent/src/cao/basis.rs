@@ -45,11 +45,7 @@ pub struct BasisConfig {
 
 impl Default for BasisConfig {
     fn default() -> Self {
-        Self {
-            degree: 3,
-            yaw: YawEncoding::Relative,
-            normalisation: Normalisation::Local,
-        }
+        Self { degree: 3, yaw: YawEncoding::Relative, normalisation: Normalisation::Local }
     }
 }
 
@@ -82,32 +78,14 @@ impl Basis {
             Normalisation::Raw => (1.0, 1.0, MonitorPose::default()),
             Normalisation::Local => {
                 let n = window.len().max(1) as f64;
-                let rms_m = (window
-                    .iter()
-                    .map(|p| (p.x - reference.x).powi(2) + (p.y - reference.y).powi(2))
-                    .sum::<f64>()
-                    / n)
-                    .sqrt();
-                let rms_rad = (window
-                    .iter()
-                    .map(|p| p.yaw_difference(&reference).powi(2))
-                    .sum::<f64>()
-                    / n)
-                    .sqrt();
-                (
-                    rms_m.max(min_scale_m),
-                    rms_rad.max(min_scale_rad),
-                    reference,
-                )
+                let rms_m =
+                    (window.iter().map(|p| (p.x - reference.x).powi(2) + (p.y - reference.y).powi(2)).sum::<f64>() / n)
+                        .sqrt();
+                let rms_rad = (window.iter().map(|p| p.yaw_difference(&reference).powi(2)).sum::<f64>() / n).sqrt();
+                (rms_m.max(min_scale_m), rms_rad.max(min_scale_rad), reference)
             }
         };
-        Self {
-            yaw: config.yaw,
-            reference,
-            scale_m,
-            scale_rad,
-            monomials: monomials(vars, config.degree),
-        }
+        Self { yaw: config.yaw, reference, scale_m, scale_rad, monomials: monomials(vars, config.degree) }
     }
 
     /// Number of terms of φ.
@@ -121,17 +99,9 @@ impl Basis {
 
     /// The encoded pose variables.
     fn encode(&self, p: &MonitorPose) -> [f64; 4] {
-        let (xi, eta) = (
-            (p.x - self.reference.x) / self.scale_m,
-            (p.y - self.reference.y) / self.scale_m,
-        );
+        let (xi, eta) = ((p.x - self.reference.x) / self.scale_m, (p.y - self.reference.y) / self.scale_m);
         match self.yaw {
-            YawEncoding::Relative => [
-                xi,
-                eta,
-                wrap_angle(p.yaw - self.reference.yaw) / self.scale_rad,
-                0.0,
-            ],
+            YawEncoding::Relative => [xi, eta, wrap_angle(p.yaw - self.reference.yaw) / self.scale_rad, 0.0],
             YawEncoding::SinCos => [xi, eta, p.yaw.cos(), p.yaw.sin()],
             YawEncoding::Raw => [xi, eta, wrap_angle(p.yaw), 0.0],
         }
@@ -184,18 +154,12 @@ mod tests {
         assert_eq!(monomials(3, 3).len(), 20);
         assert_eq!(monomials(4, 3).len(), 35);
         assert_eq!(monomials(3, 3)[0], vec![0, 0, 0]);
-        assert_eq!(
-            monomials(3, 1),
-            vec![vec![0, 0, 0], vec![1, 0, 0], vec![0, 1, 0], vec![0, 0, 1]]
-        );
+        assert_eq!(monomials(3, 1), vec![vec![0, 0, 0], vec![1, 0, 0], vec![0, 1, 0], vec![0, 0, 1]]);
     }
 
     #[test]
     fn relative_yaw_has_no_jump_across_pi() {
-        let config = BasisConfig {
-            degree: 1,
-            ..Default::default()
-        };
+        let config = BasisConfig { degree: 1, ..Default::default() };
         let reference = MonitorPose::new(0.0, 0.0, 179f64.to_radians());
         let b = Basis::new(&config, reference, &[], 1.0, 1.0);
         let just_below = b.eval(&MonitorPose::new(0.0, 0.0, 178f64.to_radians()))[3];
@@ -206,10 +170,7 @@ mod tests {
 
     #[test]
     fn sin_cos_encoding_is_continuous_across_pi() {
-        let config = BasisConfig {
-            yaw: YawEncoding::SinCos,
-            ..Default::default()
-        };
+        let config = BasisConfig { yaw: YawEncoding::SinCos, ..Default::default() };
         let b = Basis::new(&config, MonitorPose::default(), &[], 1.0, 1.0);
         let a = b.eval(&MonitorPose::new(1.0, 2.0, std::f64::consts::PI - 1e-9));
         let c = b.eval(&MonitorPose::new(1.0, 2.0, -std::f64::consts::PI + 1e-9));
@@ -218,15 +179,9 @@ mod tests {
 
     #[test]
     fn local_scale_is_floored_by_one_step() {
-        let config = BasisConfig {
-            degree: 1,
-            ..Default::default()
-        };
+        let config = BasisConfig { degree: 1, ..Default::default() };
         let reference = MonitorPose::new(10.0, 10.0, 0.0);
         let b = Basis::new(&config, reference, &[reference], 3.5, 0.2);
-        assert_eq!(
-            b.eval(&MonitorPose::new(13.5, 10.0, 0.2)),
-            vec![1.0, 1.0, 0.0, 1.0]
-        );
+        assert_eq!(b.eval(&MonitorPose::new(13.5, 10.0, 0.2)), vec![1.0, 1.0, 0.0, 1.0]);
     }
 }

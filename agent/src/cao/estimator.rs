@@ -25,11 +25,7 @@ impl Estimator {
     pub fn fit(basis: Basis, samples: &[(MonitorPose, f64)], ridge: f64) -> Self {
         let (n, p) = (samples.len(), basis.len());
         if n == 0 {
-            return Self {
-                theta: DVector::zeros(p),
-                basis,
-                offset: 0.0,
-            };
+            return Self { theta: DVector::zeros(p), basis, offset: 0.0 };
         }
         // Centring the targets keeps the unpenalised constant small; it is added back in `predict`.
         let offset = samples.iter().map(|s| s.1).sum::<f64>() / n as f64;
@@ -40,29 +36,16 @@ impl Estimator {
             phi.row_mut(r).copy_from_slice(&row);
         }
         let y = DVector::from_iterator(n, samples.iter().map(|s| s.1 - offset));
-        let theta = if ridge > 0.0 {
-            ridge_solve(&phi, &y, n as f64 * ridge)
-        } else {
-            None
-        }
-        .unwrap_or_else(|| min_norm_solve(phi, &y));
-        Self {
-            basis,
-            theta,
-            offset,
-        }
+        let theta = if ridge > 0.0 { ridge_solve(&phi, &y, n as f64 * ridge) } else { None }
+            .unwrap_or_else(|| min_norm_solve(phi, &y));
+        Self { basis, theta, offset }
     }
 
     /// Ĵ_i at `pose`.
     pub fn predict(&self, pose: &MonitorPose) -> f64 {
         let mut row = vec![0.0; self.basis.len()];
         self.basis.eval_into(pose, &mut row);
-        self.offset
-            + row
-                .iter()
-                .zip(self.theta.iter())
-                .map(|(a, b)| a * b)
-                .sum::<f64>()
+        self.offset + row.iter().zip(self.theta.iter()).map(|(a, b)| a * b).sum::<f64>()
     }
 
     pub fn theta(&self) -> &[f64] {
@@ -78,10 +61,7 @@ fn ridge_solve(phi: &DMatrix<f64>, y: &DVector<f64>, lambda: f64) -> Option<DVec
     // A tiny jitter on the constant keeps the system positive definite when every sample is the same pose.
     normal[(0, 0)] += 1e-12 * lambda.max(1.0);
     let rhs = phi.tr_mul(y);
-    normal
-        .cholesky()
-        .map(|c| c.solve(&rhs))
-        .filter(|t| t.iter().all(|v| v.is_finite()))
+    normal.cholesky().map(|c| c.solve(&rhs)).filter(|t| t.iter().all(|v| v.is_finite()))
 }
 
 fn min_norm_solve(phi: DMatrix<f64>, y: &DVector<f64>) -> DVector<f64> {
@@ -121,11 +101,7 @@ mod tests {
             let est = Estimator::fit(basis, &samples, ridge);
             for i in 0..25 {
                 let t = i as f64 * 0.37;
-                let p = MonitorPose::new(
-                    3.0 + 3.0 * t.cos(),
-                    -1.0 + 2.0 * t.sin(),
-                    0.2 + 0.4 * (3.0 * t).cos(),
-                );
+                let p = MonitorPose::new(3.0 + 3.0 * t.cos(), -1.0 + 2.0 * t.sin(), 0.2 + 0.4 * (3.0 * t).cos());
                 assert!(
                     (est.predict(&p) - truth(&p)).abs() < 1e-6,
                     "ridge {ridge}: {} vs {}",
@@ -139,10 +115,7 @@ mod tests {
     #[test]
     fn raw_features_with_min_norm_match_the_authors_fit() {
         // Linear truth in raw metres: min-norm least squares must reproduce it even with huge cubic terms.
-        let config = BasisConfig {
-            normalisation: Normalisation::Raw,
-            ..Default::default()
-        };
+        let config = BasisConfig { normalisation: Normalisation::Raw, ..Default::default() };
         let truth = |p: &MonitorPose| 2.0 + 0.1 * p.x - 0.05 * p.y;
         let samples: Vec<_> = (0..30)
             .map(|i| {
@@ -157,11 +130,7 @@ mod tests {
         let basis = Basis::new(&config, MonitorPose::default(), &[], 1.0, 1.0);
         let est = Estimator::fit(basis, &samples, 0.0);
         let p = MonitorPose::new(42.0, -18.0, 0.3);
-        assert!(
-            (est.predict(&p) - truth(&p)).abs() < 1e-4,
-            "{}",
-            est.predict(&p)
-        );
+        assert!((est.predict(&p) - truth(&p)).abs() < 1e-4, "{}", est.predict(&p));
     }
 
     #[test]
@@ -171,15 +140,8 @@ mod tests {
         let basis = Basis::new(&BasisConfig::default(), reference, &[reference], 3.5, 0.17);
         let est = Estimator::fit(basis, &samples, 1e-3);
         let v = est.predict(&MonitorPose::new(3.0, 1.0, 0.2));
-        assert!(
-            v.is_finite() && v > 3.5,
-            "extrapolates the slope upwards: {v}"
-        );
-        let empty = Estimator::fit(
-            Basis::new(&BasisConfig::default(), reference, &[], 1.0, 1.0),
-            &[],
-            1e-3,
-        );
+        assert!(v.is_finite() && v > 3.5, "extrapolates the slope upwards: {v}");
+        let empty = Estimator::fit(Basis::new(&BasisConfig::default(), reference, &[], 1.0, 1.0), &[], 1e-3);
         assert_eq!(empty.predict(&reference), 0.0);
     }
 }

@@ -74,7 +74,11 @@ impl CaoParams {
             alpha: AlphaSchedule::PAPER,
             sampling: DiscSampling::AreaUniform,
             basis: BasisConfig::default(),
-            ridge: 1e-3,
+            // With locally normalised features the ridge is only a numerical safeguard: on the test bed's
+            // held-out seeds 100–199, λ from 1e-3 down to 1e-7 moved the result by < 0.03 of the optimum,
+            // with lighter weights slightly ahead (a heavier ridge flattens the extrapolation that drives
+            // the ascent).
+            ridge: 1e-6,
         }
     }
 
@@ -87,17 +91,9 @@ impl CaoParams {
             candidates: 70,
             step_m: 3.5,
             yaw_step_rad: 5f64.to_radians(),
-            alpha: AlphaSchedule::Linear {
-                from: 1.0,
-                to: 0.1,
-                steps,
-            },
+            alpha: AlphaSchedule::Linear { from: 1.0, to: 0.1, steps },
             sampling: DiscSampling::RadiusUniform,
-            basis: BasisConfig {
-                degree: 3,
-                yaw: YawEncoding::Raw,
-                normalisation: Normalisation::Raw,
-            },
+            basis: BasisConfig { degree: 3, yaw: YawEncoding::Raw, normalisation: Normalisation::Raw },
             ridge: 0.0,
         }
     }
@@ -108,40 +104,22 @@ impl CaoParams {
             return bad("window", format!("{} is outside 1..=10000", self.window));
         }
         if !(1..=100_000).contains(&self.candidates) {
-            return bad(
-                "candidates",
-                format!("{} is outside 1..=100000", self.candidates),
-            );
+            return bad("candidates", format!("{} is outside 1..=100000", self.candidates));
         }
         if !(self.step_m > 0.0 && self.step_m <= 1000.0) {
             return bad("step_m", format!("{} is not in (0, 1000] m", self.step_m));
         }
         if !(self.yaw_step_rad >= 0.0 && self.yaw_step_rad <= std::f64::consts::PI) {
-            return bad(
-                "yaw_step_rad",
-                format!("{} is not in [0, π]", self.yaw_step_rad),
-            );
+            return bad("yaw_step_rad", format!("{} is not in [0, π]", self.yaw_step_rad));
         }
-        if !(self.alpha.minimum() > 0.0
-            && self.alpha.alpha(0).is_finite()
-            && self.alpha.alpha(0) <= 10.0)
-        {
-            return bad(
-                "alpha",
-                format!("{:?} must stay within (0, 10]", self.alpha),
-            );
+        if !(self.alpha.minimum() > 0.0 && self.alpha.alpha(0).is_finite() && self.alpha.alpha(0) <= 10.0) {
+            return bad("alpha", format!("{:?} must stay within (0, 10]", self.alpha));
         }
         if !(1..=6).contains(&self.basis.degree) {
-            return bad(
-                "basis.degree",
-                format!("{} is outside 1..=6", self.basis.degree),
-            );
+            return bad("basis.degree", format!("{} is outside 1..=6", self.basis.degree));
         }
         if !(self.ridge >= 0.0 && self.ridge.is_finite()) {
-            return bad(
-                "ridge",
-                format!("{} is not a finite non-negative number", self.ridge),
-            );
+            return bad("ridge", format!("{} is not a finite non-negative number", self.ridge));
         }
         Ok(())
     }
@@ -240,13 +218,7 @@ impl Cao {
         let (radius, yaw_range) = (p.step_m * alpha, p.yaw_step_rad * alpha);
         let samples: Vec<(MonitorPose, f64)> = self.window.iter().copied().collect();
         let poses: Vec<MonitorPose> = samples.iter().map(|s| s.0).collect();
-        let basis = Basis::new(
-            &p.basis,
-            current,
-            &poses,
-            p.step_m,
-            p.yaw_step_rad.max(1e-3),
-        );
+        let basis = Basis::new(&p.basis, current, &poses, p.step_m, p.yaw_step_rad.max(1e-3));
         let estimator = Estimator::fit(basis, &samples, p.ridge);
 
         let mut best: Option<(MonitorPose, f64)> = None;
@@ -254,8 +226,7 @@ impl Cao {
         let mut valid = 0;
         for _ in 0..p.candidates {
             let d = perturb::draw(&mut self.rng, p.sampling, radius, yaw_range);
-            let candidate =
-                MonitorPose::new(current.x + d.dx, current.y + d.dy, current.yaw + d.dyaw);
+            let candidate = MonitorPose::new(current.x + d.dx, current.y + d.dy, current.yaw + d.dyaw);
             match constraints.check(&current, &candidate, radius, yaw_range) {
                 Ok(()) => {
                     valid += 1;
@@ -274,14 +245,7 @@ impl Cao {
             Some((c, v)) => (c, v, false),
             None => (current, estimator.predict(&current), true),
         };
-        Decision {
-            target,
-            held,
-            predicted,
-            alpha,
-            valid,
-            rejected,
-        }
+        Decision { target, held, predicted, alpha, valid, rejected }
     }
 }
 

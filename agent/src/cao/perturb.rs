@@ -27,19 +27,11 @@ pub enum AlphaSchedule {
 }
 
 impl AlphaSchedule {
-    pub const PAPER: AlphaSchedule = AlphaSchedule::Paper {
-        start: 1.1,
-        period: 300.0,
-        floor: 0.1,
-    };
+    pub const PAPER: AlphaSchedule = AlphaSchedule::Paper { start: 1.1, period: 300.0, floor: 0.1 };
 
     pub fn alpha(&self, k: u64) -> f64 {
         match *self {
-            AlphaSchedule::Paper {
-                start,
-                period,
-                floor,
-            } => (start - k as f64 / period).max(floor),
+            AlphaSchedule::Paper { start, period, floor } => (start - k as f64 / period).max(floor),
             AlphaSchedule::Linear { from, to, steps } => {
                 let last = steps.saturating_sub(1).max(1);
                 from + (to - from) * k.min(last) as f64 / last as f64
@@ -67,28 +59,15 @@ pub struct Perturbation {
 }
 
 /// Draws one perturbation in the disc of radius `radius` with a yaw change uniform in ±`yaw_range`.
-pub fn draw(
-    rng: &mut impl Rng,
-    sampling: DiscSampling,
-    radius: f64,
-    yaw_range: f64,
-) -> Perturbation {
+pub fn draw(rng: &mut impl Rng, sampling: DiscSampling, radius: f64, yaw_range: f64) -> Perturbation {
     let u: f64 = rng.random();
     let r = match sampling {
         DiscSampling::AreaUniform => radius * u.sqrt(),
         DiscSampling::RadiusUniform => radius * u,
     };
     let theta = rng.random_range(-PI..PI);
-    let dyaw = if yaw_range > 0.0 {
-        rng.random_range(-yaw_range..=yaw_range)
-    } else {
-        0.0
-    };
-    Perturbation {
-        dx: r * theta.cos(),
-        dy: r * theta.sin(),
-        dyaw,
-    }
+    let dyaw = if yaw_range > 0.0 { rng.random_range(-yaw_range..=yaw_range) } else { 0.0 };
+    Perturbation { dx: r * theta.cos(), dy: r * theta.sin(), dyaw }
 }
 
 #[cfg(test)]
@@ -104,11 +83,7 @@ mod tests {
         assert!((a.alpha(150) - 0.6).abs() < 1e-12);
         assert!((a.alpha(300) - 0.1).abs() < 1e-12);
         assert_eq!(a.alpha(10_000), 0.1);
-        let l = AlphaSchedule::Linear {
-            from: 1.0,
-            to: 0.1,
-            steps: 301,
-        };
+        let l = AlphaSchedule::Linear { from: 1.0, to: 0.1, steps: 301 };
         assert_eq!(l.alpha(0), 1.0);
         assert!((l.alpha(300) - 0.1).abs() < 1e-12 && l.alpha(900) == l.alpha(300));
         assert!((l.alpha(150) - 0.55).abs() < 1e-12);
@@ -119,10 +94,7 @@ mod tests {
     fn disc_sampling_is_area_uniform() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         let n = 200_000;
-        for (sampling, expect) in [
-            (DiscSampling::AreaUniform, 0.25),
-            (DiscSampling::RadiusUniform, 0.5),
-        ] {
+        for (sampling, expect) in [(DiscSampling::AreaUniform, 0.25), (DiscSampling::RadiusUniform, 0.5)] {
             let mut inner = 0;
             let mut quadrant = [0usize; 4];
             for _ in 0..n {

@@ -3,10 +3,7 @@ use crate::constraints::{ConstraintConfig, ObstacleMap};
 use convcao_proto::OperationalArea;
 
 fn area() -> OperationalArea {
-    OperationalArea::Circle {
-        center: [0.0, 0.0],
-        radius: 70.0,
-    }
+    OperationalArea::Circle { center: [0.0, 0.0], radius: 70.0 }
 }
 
 fn constraints<'a>(
@@ -14,22 +11,15 @@ fn constraints<'a>(
     obstacles: &'a ObstacleMap,
     others: &'a [MonitorPose],
 ) -> Constraints<'a> {
-    Constraints {
-        config: ConstraintConfig::default(),
-        area,
-        obstacles,
-        altitude_m: 14.0,
-        others,
-    }
+    Constraints { config: ConstraintConfig::default(), area, obstacles, altitude_m: 14.0, others }
 }
 
 /// On a smooth objective with its peak at (20, 10), yaw 1 rad, Algorithm 2 with exact undivided Δ climbs to it.
 #[test]
 fn climbs_a_smooth_objective() {
     let peak = MonitorPose::new(20.0, 10.0, 1.0);
-    let objective = |p: &MonitorPose| {
-        -(p.planar_distance(&peak) / 10.0).powi(2) - 2.0 * p.yaw_difference(&peak).powi(2)
-    };
+    let objective =
+        |p: &MonitorPose| -(p.planar_distance(&peak) / 10.0).powi(2) - 2.0 * p.yaw_difference(&peak).powi(2);
     let (area, obstacles) = (area(), ObstacleMap::new());
     let mut cao = Cao::new(CaoParams::paper(), 3).unwrap();
     let mut pose = MonitorPose::new(-20.0, -15.0, -2.0);
@@ -39,20 +29,10 @@ fn climbs_a_smooth_objective() {
         let j = objective(&pose);
         cao.observe(pose, previous.map(|pj| j - pj));
         previous = Some(j);
-        pose = cao
-            .decide(pose, &constraints(&area, &obstacles, &[]))
-            .target;
+        pose = cao.decide(pose, &constraints(&area, &obstacles, &[])).target;
     }
-    assert!(
-        pose.planar_distance(&peak) < 0.1 * start,
-        "ended {:.1} m from the peak",
-        pose.planar_distance(&peak)
-    );
-    assert!(
-        pose.yaw_difference(&peak).abs() < 0.2,
-        "yaw off by {:.2} rad",
-        pose.yaw_difference(&peak)
-    );
+    assert!(pose.planar_distance(&peak) < 0.1 * start, "ended {:.1} m from the peak", pose.planar_distance(&peak));
+    assert!(pose.yaw_difference(&peak).abs() < 0.2, "yaw off by {:.2} rad", pose.yaw_difference(&peak));
 }
 
 #[test]
@@ -64,9 +44,7 @@ fn same_seed_same_decisions_other_seed_other_decisions() {
         let mut out = Vec::new();
         for i in 0..40 {
             cao.observe(pose, (i > 0).then(|| (pose.x * 0.1).sin()));
-            pose = cao
-                .decide(pose, &constraints(&area, &obstacles, &[]))
-                .target;
+            pose = cao.decide(pose, &constraints(&area, &obstacles, &[])).target;
             out.push(pose);
         }
         out
@@ -104,10 +82,7 @@ fn candidates_respect_alpha_and_hold_when_boxed_in() {
 #[test]
 fn stays_inside_the_area_while_pushed_outwards() {
     // The objective grows without bound outwards; the UAV must stop at the margin.
-    let area = OperationalArea::Circle {
-        center: [0.0, 0.0],
-        radius: 30.0,
-    };
+    let area = OperationalArea::Circle { center: [0.0, 0.0], radius: 30.0 };
     let obstacles = ObstacleMap::new();
     let mut cao = Cao::new(CaoParams::paper(), 5).unwrap();
     let mut pose = MonitorPose::new(0.0, 0.0, 0.0);
@@ -116,26 +91,17 @@ fn stays_inside_the_area_while_pushed_outwards() {
         let j = pose.x;
         cao.observe(pose, previous.map(|p| j - p));
         previous = Some(j);
-        pose = cao
-            .decide(pose, &constraints(&area, &obstacles, &[]))
-            .target;
+        pose = cao.decide(pose, &constraints(&area, &obstacles, &[])).target;
         assert!(area.contains_with_margin(pose.x, pose.y, 1.0 - 1e-9));
     }
-    assert!(
-        pose.x > 25.0,
-        "should press against the boundary, got x = {:.1}",
-        pose.x
-    );
+    assert!(pose.x > 25.0, "should press against the boundary, got x = {:.1}", pose.x);
 }
 
 #[test]
 fn observe_ignores_missing_and_non_finite_deltas() {
     let mut cao = Cao::new(CaoParams::paper(), 0).unwrap();
     let p = MonitorPose::new(1.0, 2.0, 0.0);
-    assert!(
-        !cao.observe(p, Some(1.0)),
-        "a Δ before the anchor sample has nothing to add to"
-    );
+    assert!(!cao.observe(p, Some(1.0)), "a Δ before the anchor sample has nothing to add to");
     assert!(cao.observe(p, None));
     assert!(cao.observe(p, Some(0.5)));
     assert!(!cao.observe(p, None));
@@ -154,11 +120,7 @@ fn bad_parameters_name_the_field() {
     p.candidates = 0;
     assert_eq!(Cao::new(p, 0).unwrap_err().field, "candidates");
     let mut p = CaoParams::paper();
-    p.alpha = AlphaSchedule::Paper {
-        start: 1.1,
-        period: 300.0,
-        floor: 0.0,
-    };
+    p.alpha = AlphaSchedule::Paper { start: 1.1, period: 300.0, floor: 0.0 };
     assert_eq!(Cao::new(p, 0).unwrap_err().field, "alpha");
     let mut p = CaoParams::paper();
     p.ridge = f64::NAN;

@@ -16,10 +16,8 @@ use convcao_proto::messages::Detection;
 use convcao_proto::validate::MAX_COORDINATE_M;
 use convcao_proto::{ClassId, Point3, UavId};
 use grid::Grid;
-use objects::{GroupValue, components, value_group};
+use objects::{Csr, GroupValue, Groups, value_group};
 use std::cmp::Ordering;
-use std::collections::HashSet;
-use std::hash::BuildHasherDefault;
 use thiserror::Error;
 
 /// Parameters of the score.
@@ -32,9 +30,7 @@ pub struct ScoreConfig {
 
 impl Default for ScoreConfig {
     fn default() -> Self {
-        Self {
-            match_radius_m: 2.5,
-        }
+        Self { match_radius_m: 2.5 }
     }
 }
 
@@ -53,14 +49,12 @@ impl ScoreConfig {
 pub enum ScoreError {
     #[error("match_radius_m must be within [0.01, 100] m, got {0}")]
     BadRadius(f64),
+    #[error("{0} UAVs in one step, more than the {MAX_UAV_INDEX} the score can index")]
+    TooManyUavs(usize),
     #[error("UAV {0} appears twice in one step")]
     DuplicateUav(UavId),
     #[error("UAV {uav}, detection {index}: {reason}")]
-    BadDetection {
-        uav: UavId,
-        index: usize,
-        reason: &'static str,
-    },
+    BadDetection { uav: UavId, index: usize, reason: &'static str },
 }
 
 /// One UAV's detections of one step.
@@ -89,6 +83,8 @@ pub struct ScoreReport {
 
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Vertex {
+    /// (class, confidence) packed for a fast first comparison in the canonical order.
+    key: u64,
     /// Index of the UAV in the scene's sorted UAV list.
     uav: u32,
     class: ClassId,
@@ -105,10 +101,11 @@ pub struct Scene {
     ranges: Vec<(u32, u32)>,
     vertices: Vec<Vertex>,
     grid: Grid,
-    /// Matched partners of each vertex, sorted.
-    partners: Vec<Vec<u32>>,
+    /// Matched partners of each vertex.
+    partners: Csr,
     group_of: Vec<u32>,
-    groups: Vec<(Vec<u32>, GroupValue)>,
+    groups: Groups,
+    values: Vec<GroupValue>,
     report: ScoreReport,
 }
 
@@ -116,8 +113,6 @@ pub struct Scene {
 pub fn score(uavs: &[UavDetections<'_>], config: &ScoreConfig) -> Result<ScoreReport, ScoreError> {
     Scene::new(uavs, config).map(|s| s.report)
 }
-
-type FastSet = HashSet<u64, BuildHasherDefault<grid::CellHasher>>;
 
 impl Scene {
     pub fn new(uavs: &[UavDetections<'_>], config: &ScoreConfig) -> Result<Self, ScoreError> {
@@ -127,37 +122,53 @@ impl Scene {
         if let Some(w) = order.windows(2).find(|w| w[0].uav == w[1].uav) {
             return Err(ScoreError::DuplicateUav(w[0].uav));
         }
+        if order.len() > MAX_UAV_INDEX as usize {
+            return Err(ScoreError::TooManyUavs(order.len()));
+        }
         let mut vertices = Vec::with_capacity(uavs.iter().map(|u| u.detections.len()).sum());
         let mut ranges = Vec::with_capacity(order.len());
         for (ui, u) in order.iter().enumerate() {
             let start = vertices.len();
             vertices.extend(checked_vertices(ui as u32, u)?);
-            vertices[start..].sort_by(canonical);
+            // Equal under `canonical` means identical, so an unstable sort is as canonical as a stable one.
+            vertices[start..].sort_unstable_by(canonical);
             ranges.push((start as u32, vertices.len() as u32));
         }
         let radius = config.match_radius_m;
         let grid = Grid::build(radius, vertices.iter().map(|v| &v.point));
-        let mut scene = Scene {
-            radius,
-            uavs: order.iter().map(|u| u.uav).collect(),
-            ranges,
-            partners: vec![Vec::new(); vertices.len()],
-            group_of: vec![0; vertices.len()],
-            vertices,
-            grid,
-            groups: Vec::new(),
-            report: ScoreReport {
-                j: 0.0,
-                unique_objects: 0,
-                detections: 0,
-                matches: 0,
-                inexact_groups: 0,
-                own_scores: Vec::new(),
-            },
+        let matches = match_pairs(&vertices, &grid, radius);
+        let partners = Csr::from_edges(vertices.len(), &matches);
+        let groups = Groups::new(vertices.len(), &matches);
+        let mut group_of = vec![0; vertices.len()];
+        let mut own = vec![0.0; order.len()];
+        let (mut j, mut unique, mut inexact) = (0.0, 0, 0);
+        let mut values = Vec::with_capacity(groups.len());
+        for g in 0..groups.len() {
+            let members = groups.get(g);
+            let value = value_members(
+                members,
+                |v| vertices[v as usize].confidence,
+                |a, b| partners.adjacent(a, b),
+                |v| {
+                    own[vertices[v as usize].uav as usize] += vertices[v as usize].confidence;
+                    unique += 1;
+                },
+            );
+            j += value.value;
+            inexact += usize::from(!value.exact);
+            members.iter().for_each(|&m| group_of[m as usize] = g as u32);
+            values.push(value);
+        }
+        let uavs: Vec<UavId> = order.iter().map(|u| u.uav).collect();
+        let report = ScoreReport {
+            j,
+            unique_objects: unique,
+            detections: vertices.len(),
+            matches: matches.len(),
+            inexact_groups: inexact,
+            own_scores: uavs.iter().copied().zip(own).collect(),
         };
-        let matches = scene.match_pairs();
-        scene.group(&matches);
-        Ok(scene)
+        Ok(Scene { radius, uavs, ranges, vertices, grid, partners, group_of, groups, values, report })
     }
 
     pub fn report(&self) -> &ScoreReport {
@@ -167,116 +178,118 @@ impl Scene {
     pub fn uavs(&self) -> &[UavId] {
         &self.uavs
     }
+}
 
-    /// Every candidate pair closer than the radius, then one-to-one per UAV pair, nearest first.
-    fn match_pairs(&mut self) -> Vec<(u32, u32)> {
-        const FORWARD: [(i32, i32); 4] = [(1, -1), (1, 0), (1, 1), (0, 1)];
-        let r2 = self.radius * self.radius;
-        let mut candidates: Vec<(f64, u32, u32)> = Vec::new();
-        for ((cx, cy), here) in self.grid.occupied() {
-            for (i, &a) in here.iter().enumerate() {
-                for &b in &here[i + 1..] {
-                    self.consider(a, b, r2, &mut candidates);
-                }
-                for (dx, dy) in FORWARD {
-                    for &b in self.grid.cell((cx + dx, cy + dy)) {
-                        self.consider(a, b, r2, &mut candidates);
-                    }
-                }
-            }
-        }
-        candidates.sort_unstable_by(edge_order);
-        let mut taken = FastSet::default();
-        let mut accepted = Vec::new();
-        for (_, a, b) in candidates {
-            let (ua, ub) = (self.vertices[a as usize].uav, self.vertices[b as usize].uav);
-            if !taken.contains(&slot(a, ub)) && !taken.contains(&slot(b, ua)) {
-                taken.insert(slot(a, ub));
-                taken.insert(slot(b, ua));
-                accepted.push((a, b));
-            }
-        }
-        accepted
+/// A possible match between vertices `lo` < `hi` (canonical order) of UAVs `uav_lo` ≠ `uav_hi`, packed into
+/// one integer whose order is the matching order: by UAV pair, then nearest first (d² as f32: non-negative
+/// floats order like their bits; sub-µm² differences do not matter here), then canonical order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct Candidate(u128);
+
+/// UAV indices are packed in 16 bits; the last value is reserved for the counterfactual's replacement set.
+pub(crate) const MAX_UAV_INDEX: u32 = 0xFFFE;
+
+impl Candidate {
+    pub(crate) fn new(uav_lo: u32, uav_hi: u32, d2: f64, lo: u32, hi: u32) -> Self {
+        let pair = (((uav_lo & 0xFFFF) as u128) << 16) | (uav_hi & 0xFFFF) as u128;
+        Self((pair << 96) | ((d2 as f32).to_bits() as u128) << 64 | (lo as u128) << 32 | hi as u128)
     }
 
-    fn consider(&self, a: u32, b: u32, r2: f64, out: &mut Vec<(f64, u32, u32)>) {
-        let (va, vb) = (&self.vertices[a as usize], &self.vertices[b as usize]);
-        if va.uav != vb.uav && va.class == vb.class {
-            let d2 = va.point.distance_squared(&vb.point);
-            if d2 < r2 {
-                out.push((d2, a.min(b), a.max(b)));
-            }
-        }
+    fn pair(self) -> u32 {
+        (self.0 >> 96) as u32
     }
 
-    fn group(&mut self, matches: &[(u32, u32)]) {
-        for &(a, b) in matches {
-            self.partners[a as usize].push(b);
-            self.partners[b as usize].push(a);
-        }
-        self.partners.iter_mut().for_each(|p| p.sort_unstable());
-        let mut own = vec![0.0; self.uavs.len()];
-        let mut j = 0.0;
-        let mut unique = 0;
-        let mut inexact = 0;
-        for (gi, members) in components(self.vertices.len(), matches)
-            .into_iter()
-            .enumerate()
-        {
-            let value = value_members(
-                &members,
-                |v| self.vertices[v as usize].confidence,
-                |a, b| self.partners[a as usize].binary_search(&b).is_ok(),
-            );
-            for &c in &value.chosen {
-                let v = &self.vertices[members[c as usize] as usize];
-                own[v.uav as usize] += v.confidence;
-            }
-            j += value.value;
-            unique += value.chosen.len();
-            inexact += usize::from(!value.exact);
-            for &m in &members {
-                self.group_of[m as usize] = gi as u32;
-            }
-            self.groups.push((members, value));
-        }
-        self.report = ScoreReport {
-            j,
-            unique_objects: unique,
-            detections: self.vertices.len(),
-            matches: matches.len(),
-            inexact_groups: inexact,
-            own_scores: self.uavs.iter().copied().zip(own).collect(),
-        };
+    fn ends(self) -> (u32, u32) {
+        ((self.0 >> 32) as u32, self.0 as u32)
     }
 }
 
-/// Values a group given by its member list, with confidences and adjacency looked up by vertex id.
+/// Every pair of same-class detections of different UAVs closer than `radius`, matched one-to-one per UAV
+/// pair, nearest first.
+fn match_pairs(vertices: &[Vertex], grid: &Grid, radius: f64) -> Vec<(u32, u32)> {
+    let r2 = radius * radius;
+    let mut candidates: Vec<Candidate> = Vec::with_capacity(vertices.len() * 2);
+    let mut consider = |a: u32, b: u32| {
+        let (va, vb) = (&vertices[a as usize], &vertices[b as usize]);
+        if va.uav != vb.uav && va.class == vb.class {
+            let d2 = va.point.distance_squared(&vb.point);
+            if d2 < r2 {
+                let ((lo, ul), (hi, uh)) = if a < b { ((a, va.uav), (b, vb.uav)) } else { ((b, vb.uav), (a, va.uav)) };
+                candidates.push(Candidate::new(ul, uh, d2, lo, hi));
+            }
+        }
+    };
+    grid.for_each_neighbourhood(|here, there| {
+        if std::ptr::eq(here, there) {
+            for (i, &a) in here.iter().enumerate() {
+                for &b in &here[i + 1..] {
+                    consider(a, b);
+                }
+            }
+        } else {
+            for &a in here {
+                for &b in there {
+                    consider(a, b);
+                }
+            }
+        }
+    });
+    one_to_one(candidates, vertices.len())
+}
+
+/// Greedy one-to-one matching within each UAV pair, nearest first, ties broken by canonical order.
+/// Vertex ids must be below `n`.
+pub(crate) fn one_to_one(mut candidates: Vec<Candidate>, n: usize) -> Vec<(u32, u32)> {
+    candidates.sort_unstable();
+    // used[v] == run: v is already matched within the current pair.
+    let mut used = vec![u32::MAX; n];
+    let mut run = 0u32;
+    let mut accepted = Vec::with_capacity(candidates.len());
+    for (i, &c) in candidates.iter().enumerate() {
+        if i > 0 && candidates[i - 1].pair() != c.pair() {
+            run += 1;
+        }
+        let (lo, hi) = c.ends();
+        if used[lo as usize] != run && used[hi as usize] != run {
+            used[lo as usize] = run;
+            used[hi as usize] = run;
+            accepted.push((lo, hi));
+        }
+    }
+    accepted
+}
+
+/// Values a group given by its member list, with confidences and adjacency looked up by vertex id; `chosen`
+/// gets the vertices counted as unique objects.
 fn value_members(
     members: &[u32],
     confidence: impl Fn(u32) -> f64,
     matched: impl Fn(u32, u32) -> bool,
+    mut chosen: impl FnMut(u32),
 ) -> GroupValue {
+    match *members {
+        [only] => {
+            chosen(only);
+            return GroupValue { value: confidence(only), exact: true };
+        }
+        // Two detections in one group are matched to each other: one object (first of equal maxima).
+        [a, b] => {
+            let (wa, wb) = (confidence(a), confidence(b));
+            let (pick, value) = if wb > wa { (b, wb) } else { (a, wa) };
+            chosen(pick);
+            return GroupValue { value, exact: true };
+        }
+        _ => {}
+    }
     let weights: Vec<f64> = members.iter().map(|&m| confidence(m)).collect();
-    value_group(&weights, |i, j| matched(members[i], members[j]))
-}
-
-/// Key of "vertex `v` is already matched to a detection of UAV `uav`".
-fn slot(v: u32, uav: u32) -> u64 {
-    ((v as u64) << 32) | uav as u64
-}
-
-/// Nearest first; ties broken by the canonical order of the endpoints.
-fn edge_order(a: &(f64, u32, u32), b: &(f64, u32, u32)) -> Ordering {
-    a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2))
+    value_group(&weights, |i, j| matched(members[i], members[j]), |i| chosen(members[i]))
 }
 
 /// Canonical order of one UAV's detections: class, confidence, then position.
 fn canonical(a: &Vertex, b: &Vertex) -> Ordering {
-    a.class
-        .cmp(&b.class)
-        .then(a.confidence.total_cmp(&b.confidence))
-        .then(a.point.x.total_cmp(&b.point.x))
+    a.key
+        .cmp(&b.key)
+        .then_with(|| a.point.x.total_cmp(&b.point.x))
         .then(a.point.y.total_cmp(&b.point.y))
         .then(a.point.z.total_cmp(&b.point.z))
 }
@@ -287,11 +300,7 @@ fn checked_vertices<'a>(
     u: &'a UavDetections<'a>,
 ) -> Result<impl Iterator<Item = Vertex> + 'a, ScoreError> {
     for (index, d) in u.detections.iter().enumerate() {
-        let bad = |reason| ScoreError::BadDetection {
-            uav: u.uav,
-            index,
-            reason,
-        };
+        let bad = |reason| ScoreError::BadDetection { uav: u.uav, index, reason };
         if !(0.0..=1.0).contains(&d.confidence) {
             return Err(bad("confidence outside [0, 1]"));
         }
@@ -301,6 +310,8 @@ fn checked_vertices<'a>(
         }
     }
     Ok(u.detections.iter().map(move |d| Vertex {
+        // Confidences are in [0, 1], so their bits order like their values.
+        key: ((d.class.0 as u64) << 32) | d.confidence.to_bits() as u64,
         uav: uav_index,
         class: d.class,
         confidence: d.confidence as f64,

@@ -7,49 +7,37 @@
 //! part keeps the canonical order and tie-breaking of a full scoring, so the answer is the one a full
 //! re-scoring gives; and with an unchanged replacement it is exactly zero.
 
-use super::objects::components;
+use super::objects::{Csr, Groups};
 use super::{
-    Scene, ScoreError, UavDetections, Vertex, canonical, checked_vertices, edge_order, slot,
-    value_members,
+    Candidate, Scene, ScoreError, UavDetections, Vertex, canonical, checked_vertices, one_to_one, value_members,
 };
 use convcao_proto::UavId;
 use convcao_proto::messages::Detection;
 use std::collections::BTreeSet;
 
 /// Stand-in UAV index of the replacement detections.
-const REPLACEMENT: u32 = u32::MAX;
+const REPLACEMENT: u32 = super::MAX_UAV_INDEX + 1;
 
 impl Scene {
     /// J − J_cf, where J_cf is J with `uav`'s detections replaced by `replacement` (for Algorithm 1, its
     /// detections of the previous step). A UAV absent from the scene simply gains `replacement`.
-    pub fn replacement_loss(
-        &self,
-        uav: UavId,
-        replacement: &[Detection],
-    ) -> Result<f64, ScoreError> {
+    pub fn replacement_loss(&self, uav: UavId, replacement: &[Detection]) -> Result<f64, ScoreError> {
         let (position, current) = match self.uavs.binary_search(&uav) {
             Ok(i) => (i, self.ranges[i]),
             Err(i) => {
-                let at = self
-                    .ranges
-                    .get(i)
-                    .map_or(self.vertices.len() as u32, |r| r.0);
+                let at = self.ranges.get(i).map_or(self.vertices.len() as u32, |r| r.0);
                 (i, (at, at))
             }
         };
         let is_current = |v: u32| (current.0..current.1).contains(&v);
         let own = (current.0 < current.1).then_some(position as u32);
-        let incoming = UavDetections {
-            uav,
-            detections: replacement,
-        };
+        let incoming = UavDetections { uav, detections: replacement };
         let mut fresh: Vec<Vertex> = checked_vertices(REPLACEMENT, &incoming)?.collect();
-        fresh.sort_by(canonical);
+        fresh.sort_unstable_by(canonical);
 
         // Groups that can change, and the candidate matches of the replacement detections.
-        let mut affected: BTreeSet<u32> = (current.0..current.1)
-            .map(|v| self.group_of[v as usize])
-            .collect();
+        let n_fresh = fresh.len() as u32;
+        let mut affected: BTreeSet<u32> = (current.0..current.1).map(|v| self.group_of[v as usize]).collect();
         let r2 = self.radius * self.radius;
         let mut candidates: Vec<(f64, u32, u32)> = Vec::new(); // (d², fresh index, scene vertex)
         for (t, q) in fresh.iter().enumerate() {
@@ -67,25 +55,15 @@ impl Scene {
 
         // Local vertices in canonical order: kept scene vertices, with the replacement where i's were.
         let kept: Vec<u32> = {
-            let mut k: Vec<u32> = affected
-                .iter()
-                .flat_map(|&g| self.groups[g as usize].0.iter().copied())
-                .collect();
+            let mut k: Vec<u32> = affected.iter().flat_map(|&g| self.groups.get(g as usize).iter().copied()).collect();
             k.retain(|&v| !is_current(v));
             k.sort_unstable();
             k
         };
         let split = kept.partition_point(|&v| v < current.0);
-        let n_fresh = fresh.len() as u32;
         let local_of = |v: u32| -> u32 {
-            let at = kept
-                .binary_search(&v)
-                .expect("partner of a kept vertex is kept") as u32;
-            if (at as usize) < split {
-                at
-            } else {
-                at + n_fresh
-            }
+            let at = kept.binary_search(&v).expect("partner of a kept vertex is kept") as u32;
+            if (at as usize) < split { at } else { at + n_fresh }
         };
         let fresh_local = |t: u32| split as u32 + t;
         let local_vertex = |l: u32| -> &Vertex {
@@ -101,50 +79,31 @@ impl Scene {
 
         let mut edges: Vec<(u32, u32)> = Vec::new();
         for &a in &kept {
-            for &b in &self.partners[a as usize] {
+            for &b in self.partners.neighbours(a) {
                 if a < b && !is_current(b) {
                     edges.push((local_of(a), local_of(b)));
                 }
             }
         }
-        let mut local_candidates: Vec<(f64, u32, u32)> = candidates
+        let fresh_candidates: Vec<Candidate> = candidates
             .into_iter()
             .map(|(d2, t, b)| {
                 let (x, y) = (fresh_local(t), local_of(b));
-                (d2, x.min(y), x.max(y))
+                let (ux, uy) = (REPLACEMENT, local_vertex(y).uav);
+                // The pair key only groups candidates by pair; orientation must follow the local order.
+                if x < y { Candidate::new(ux, uy, d2, x, y) } else { Candidate::new(uy, ux, d2, y, x) }
             })
             .collect();
-        local_candidates.sort_unstable_by(edge_order);
-        let mut taken = super::FastSet::default();
-        for (_, a, b) in local_candidates {
-            let (ua, ub) = (local_vertex(a).uav, local_vertex(b).uav);
-            if !taken.contains(&slot(a, ub)) && !taken.contains(&slot(b, ua)) {
-                taken.insert(slot(a, ub));
-                taken.insert(slot(b, ua));
-                edges.push((a, b));
-            }
-        }
-
         let n_local = kept.len() + fresh.len();
-        let mut adjacency: Vec<Vec<u32>> = vec![Vec::new(); n_local];
-        for &(a, b) in &edges {
-            adjacency[a as usize].push(b);
-            adjacency[b as usize].push(a);
-        }
-        adjacency.iter_mut().for_each(|p| p.sort_unstable());
-        let before: f64 = affected
-            .iter()
-            .map(|&g| self.groups[g as usize].1.value)
-            .sum();
-        let after: f64 = components(n_local, &edges)
-            .iter()
-            .map(|members| {
-                value_members(
-                    members,
-                    |l| local_vertex(l).confidence,
-                    |a, b| adjacency[a as usize].binary_search(&b).is_ok(),
-                )
-                .value
+        edges.extend(one_to_one(fresh_candidates, n_local));
+
+        let adjacency = Csr::from_edges(n_local, &edges);
+        let groups = Groups::new(n_local, &edges);
+        let before: f64 = affected.iter().map(|&g| self.values[g as usize].value).sum();
+        let after: f64 = (0..groups.len())
+            .map(|g| {
+                value_members(groups.get(g), |l| local_vertex(l).confidence, |a, b| adjacency.adjacent(a, b), |_| ())
+                    .value
             })
             .sum();
         Ok(before - after)

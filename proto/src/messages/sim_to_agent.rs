@@ -2,9 +2,7 @@
 
 use super::MAX_UAVS;
 use crate::codec::{Message, MessageKind};
-use crate::validate::{
-    Validate, ValidationError, at_most, finite, in_range, monitor_pose, world_point,
-};
+use crate::validate::{Validate, ValidationError, at_most, finite, in_range, monitor_pose, world_point};
 use crate::{MonitorPose, Point3, UavId};
 use serde::{Deserialize, Serialize};
 
@@ -51,21 +49,16 @@ pub struct SensorFrame {
 impl Validate for SensorFrame {
     fn validate(&self) -> Result<(), ValidationError> {
         world_point("camera.position", &self.camera.position)?;
-        for (field, v) in [
-            ("camera.yaw", self.camera.yaw),
-            ("camera.pitch", self.camera.pitch),
-            ("camera.roll", self.camera.roll),
-        ] {
+        for (field, v) in
+            [("camera.yaw", self.camera.yaw), ("camera.pitch", self.camera.pitch), ("camera.roll", self.camera.roll)]
+        {
             finite(field, v)?;
         }
         let k = &self.intrinsics;
         if k.width == 0 || k.height == 0 || k.width > MAX_IMAGE_SIDE || k.height > MAX_IMAGE_SIDE {
             return Err(ValidationError::new(
                 "intrinsics",
-                format!(
-                    "image {}x{} outside 1..={MAX_IMAGE_SIDE}",
-                    k.width, k.height
-                ),
+                format!("image {}x{} outside 1..={MAX_IMAGE_SIDE}", k.width, k.height),
             ));
         }
         for (field, v) in [("intrinsics.fx", k.fx), ("intrinsics.fy", k.fy)] {
@@ -75,26 +68,13 @@ impl Validate for SensorFrame {
         in_range("intrinsics.cy", k.cy, 0.0, k.height as f64)?;
         let pixels = k.width as usize * k.height as usize;
         if self.rgb.len() != pixels * 3 {
-            return Err(ValidationError::new(
-                "rgb",
-                format!("{} bytes for {pixels} pixels", self.rgb.len()),
-            ));
+            return Err(ValidationError::new("rgb", format!("{} bytes for {pixels} pixels", self.rgb.len())));
         }
         if self.depth.len() != pixels {
-            return Err(ValidationError::new(
-                "depth",
-                format!("{} values for {pixels} pixels", self.depth.len()),
-            ));
+            return Err(ValidationError::new("depth", format!("{} values for {pixels} pixels", self.depth.len())));
         }
-        if let Some(bad) = self
-            .depth
-            .iter()
-            .find(|d| !(d.is_finite() && **d <= MAX_DEPTH_M))
-        {
-            return Err(ValidationError::new(
-                "depth",
-                format!("value {bad} is not a depth in metres"),
-            ));
+        if let Some(bad) = self.depth.iter().find(|d| !(d.is_finite() && **d <= MAX_DEPTH_M)) {
+            return Err(ValidationError::new("depth", format!("value {bad} is not a depth in metres")));
         }
         Ok(())
     }

@@ -28,9 +28,7 @@ pub struct GroundTruth {
 impl Validate for GroundTruth {
     fn validate(&self) -> Result<(), ValidationError> {
         at_most("objects", self.objects.len(), MAX_TRUTH_OBJECTS)?;
-        self.objects
-            .iter()
-            .try_for_each(|o| world_point("objects.position", &o.position))
+        self.objects.iter().try_for_each(|o| world_point("objects.position", &o.position))
     }
 }
 

@@ -1,0 +1,38 @@
+//! The convergence test bed on seeds 0–19: Algorithms 1 + 2 must reach a large fraction of the reference
+//! optimum, and the baselines must not.
+
+use convcao_agent::CaoParams;
+use convcao_coordinator::DeltaMode;
+use convcao_deploy::testbed::{Policy, TestbedConfig, World, compare, run, standard_policies};
+
+#[test]
+fn algorithm_two_reaches_most_of_the_optimum_and_baselines_do_not() {
+    let seeds: Vec<u64> = (0..20).collect();
+    let policies: Vec<_> = standard_policies(300).into_iter().filter(|(n, _)| *n != "authors").collect();
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let c = compare(TestbedConfig::default(), &seeds, &policies, threads);
+    eprintln!("{}", c.table());
+    let mean = |name: &str| c.mean(c.policies.iter().position(|p| p == name).unwrap());
+    let best = mean("paper").max(mean("undivided"));
+    assert!(best >= 0.70, "best paper-faithful variant reached {best:.3} of the optimum, want ≥ 0.70");
+    for baseline in ["stay", "random"] {
+        assert!(mean(baseline) <= 0.35, "{baseline} reached {:.3} of the optimum, want ≤ 0.35", mean(baseline));
+    }
+    // The curve climbs: the last 50 steps are well above the first 5.
+    let paper = &c.curves[c.policies.iter().position(|p| p == "paper").unwrap()];
+    let head = paper[..5].iter().sum::<f64>() / 5.0;
+    assert!(mean("paper") > 2.0 * head, "J(k) from {head:.3} to {:.3}", mean("paper"));
+}
+
+#[test]
+fn same_seed_same_run_and_thread_count_does_not_matter() {
+    let world = World::generate(TestbedConfig { steps: 60, ..Default::default() }, 3);
+    let policy = Policy::ConvCao { params: CaoParams::paper(), delta: DeltaMode::PAPER };
+    let (a, b) = (run(&world, policy), run(&world, policy));
+    assert_eq!(a, b);
+    let other = World::generate(TestbedConfig { steps: 60, ..Default::default() }, 4);
+    assert_ne!(run(&other, policy).j, a.j);
+    let config = TestbedConfig { steps: 40, ..Default::default() };
+    let policies = &standard_policies(40)[2..3];
+    assert_eq!(compare(config, &[5, 6, 7], policies, 1), compare(config, &[5, 6, 7], policies, 3));
+}

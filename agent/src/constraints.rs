@@ -157,6 +157,10 @@ fn cell(x: f64, y: f64) -> (i32, i32) {
 mod tests {
     use super::*;
 
+    fn at_14m<'a>(area: &'a OperationalArea, obstacles: &'a ObstacleMap, others: &'a [MonitorPose]) -> Constraints<'a> {
+        Constraints { config: ConstraintConfig::default(), area, obstacles, altitude_m: 14.0, others }
+    }
+
     fn setup() -> (OperationalArea, ObstacleMap) {
         let area = OperationalArea::Circle { center: [0.0, 0.0], radius: 50.0 };
         let mut obstacles = ObstacleMap::new();
@@ -170,13 +174,7 @@ mod tests {
     fn each_constraint_refuses_what_it_should() {
         let (area, obstacles) = setup();
         let others = [MonitorPose::new(0.0, 10.0, 0.0)];
-        let c = Constraints {
-            config: ConstraintConfig::default(),
-            area: &area,
-            obstacles: &obstacles,
-            altitude_m: 14.0,
-            others: &others,
-        };
+        let c = at_14m(&area, &obstacles, &others);
         let at = |x: f64, y: f64| MonitorPose::new(x, y, 0.0);
         let ok = |from: MonitorPose, to: MonitorPose| c.check(&from, &to, 3.5, 0.2);
         assert_eq!(ok(at(0.0, 0.0), at(2.0, 2.0)), Ok(()));
@@ -192,13 +190,7 @@ mod tests {
     #[test]
     fn yaw_limit_wraps_around() {
         let (area, obstacles) = setup();
-        let c = Constraints {
-            config: ConstraintConfig::default(),
-            area: &area,
-            obstacles: &obstacles,
-            altitude_m: 14.0,
-            others: &[],
-        };
+        let c = at_14m(&area, &obstacles, &[]);
         let from = MonitorPose::new(0.0, 0.0, 175f64.to_radians());
         let to = MonitorPose::new(0.0, 0.0, -175f64.to_radians());
         assert_eq!(c.check(&from, &to, 3.5, 10f64.to_radians()), Ok(()), "10° across ±π is a 10° step");
@@ -208,13 +200,7 @@ mod tests {
     fn polygon_area_with_margin() {
         let area = OperationalArea::Polygon { vertices: vec![[0.0, 0.0], [40.0, 0.0], [40.0, 20.0], [0.0, 20.0]] };
         let obstacles = ObstacleMap::new();
-        let c = Constraints {
-            config: ConstraintConfig::default(),
-            area: &area,
-            obstacles: &obstacles,
-            altitude_m: 14.0,
-            others: &[],
-        };
+        let c = at_14m(&area, &obstacles, &[]);
         let from = MonitorPose::new(20.0, 2.5, 0.0);
         assert_eq!(c.check(&from, &MonitorPose::new(20.0, 1.5, 0.0), 3.5, 0.2), Ok(()));
         assert_eq!(c.check(&from, &MonitorPose::new(20.0, 0.5, 0.0), 3.5, 0.2), Err(Violation::OutsideArea));

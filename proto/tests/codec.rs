@@ -136,6 +136,26 @@ fn non_finite_and_out_of_range_values_are_invalid() {
     f.intrinsics.width = 4096;
     assert!(matches!(decode::<SensorFrame>(&encode(&f)), Err(DecodeError::Invalid(_))));
 
+    let state = UavState {
+        uav: UavId(4),
+        step: 1,
+        pose: MonitorPose::new(1.0, 2.0, 0.0),
+        altitude: f64::NAN,
+        velocity: [0.0, 0.0],
+        collided: false,
+    };
+    assert!(matches!(decode::<UavState>(&encode(&state)), Err(DecodeError::Invalid(v)) if v.field == "altitude"));
+    let tick = Tick { step: 1, sim_time_s: f64::INFINITY, live: vec![] };
+    assert!(matches!(decode::<Tick>(&encode(&tick)), Err(DecodeError::Invalid(_))));
+    let tick = Tick { step: 1, sim_time_s: 1.0, live: vec![UavId(0); MAX_UAVS + 1] };
+    assert!(matches!(decode::<Tick>(&encode(&tick)), Err(DecodeError::Invalid(v)) if v.field == "live"));
+    let truth = GroundTruth {
+        step: 0,
+        objects: vec![TruthObject { id: 1, class: ClassId::CAR, position: Point3::new(0.0, f64::NAN, 0.0), areas: 0 }],
+    };
+    assert!(matches!(decode::<GroundTruth>(&encode(&truth)), Err(DecodeError::Invalid(_))));
+    let s = SpawnRequest { uav: UavId(0), slot: None, start: Some(MonitorPose { x: 0.0, y: 0.0, yaw: f64::NAN }) };
+    assert!(matches!(decode::<SpawnRequest>(&encode(&s)), Err(DecodeError::Invalid(_))));
     let s = SpawnRequest { uav: UavId(0), slot: Some(10_000), start: None };
     assert!(matches!(decode::<SpawnRequest>(&encode(&s)), Err(DecodeError::Invalid(_))));
 }

@@ -9,6 +9,7 @@
 use convcao_proto::Point3;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
+use std::ops::Range;
 
 pub(crate) type Cell = (i32, i32);
 
@@ -86,31 +87,37 @@ impl Grid {
         &self.members[range.0 as usize..range.1 as usize]
     }
 
+    /// The point indices in grid order: every cell's points are contiguous.
+    pub(crate) fn members(&self) -> &[u32] {
+        &self.members
+    }
+
     /// Calls `f(here, there)` for every occupied cell `here` with itself and with each of its occupied
-    /// "forward" neighbours (+x−y, +x, +x+y, +y): every pair of adjacent cells exactly once.
-    pub(crate) fn for_each_neighbourhood(&self, mut f: impl FnMut(&[u32], &[u32])) {
+    /// "forward" neighbours (+x−y, +x, +x+y, +y): every pair of adjacent cells exactly once. Cells are given as
+    /// ranges of positions in [`Grid::members`].
+    pub(crate) fn for_each_neighbourhood(&self, mut f: impl FnMut(Range<usize>, Range<usize>)) {
         const FORWARD: [(i32, i32); 4] = [(1, -1), (1, 0), (1, 1), (0, 1)];
-        let members = |a: u32, b: u32| &self.members[a as usize..b as usize];
+        let range = |a: u32, b: u32| a as usize..b as usize;
         match &self.index {
             Index::Dense { nx, ny, starts, .. } => {
                 let (nx, ny) = (*nx, *ny);
-                let slice = |x: i32, y: i32| {
+                let cell = |x: i32, y: i32| {
                     let s = (x * ny + y) as usize;
-                    members(starts[s], starts[s + 1])
+                    range(starts[s], starts[s + 1])
                 };
                 for x in 0..nx {
                     for y in 0..ny {
-                        let here = slice(x, y);
+                        let here = cell(x, y);
                         if here.is_empty() {
                             continue;
                         }
-                        f(here, here);
+                        f(here.clone(), here.clone());
                         for (dx, dy) in FORWARD {
                             let (u, v) = (x + dx, y + dy);
                             if u < nx && (0..ny).contains(&v) {
-                                let there = slice(u, v);
+                                let there = cell(u, v);
                                 if !there.is_empty() {
-                                    f(here, there);
+                                    f(here.clone(), there);
                                 }
                             }
                         }
@@ -119,12 +126,11 @@ impl Grid {
             }
             Index::Sparse(cells) => {
                 for (&(cx, cy), &(a, b)) in cells {
-                    let here = members(a, b);
-                    f(here, here);
+                    let here = range(a, b);
+                    f(here.clone(), here.clone());
                     for (dx, dy) in FORWARD {
-                        let there = self.cell((cx + dx, cy + dy));
-                        if !there.is_empty() {
-                            f(here, there);
+                        if let Some(&(c, d)) = cells.get(&(cx + dx, cy + dy)) {
+                            f(here.clone(), range(c, d));
                         }
                     }
                 }
@@ -208,9 +214,7 @@ mod tests {
         }
         let pairs = |g: &Grid| {
             let mut n = 0;
-            g.for_each_neighbourhood(|a, b| {
-                n += if std::ptr::eq(a, b) { a.len() * (a.len() - 1) / 2 } else { a.len() * b.len() }
-            });
+            g.for_each_neighbourhood(|a, b| n += if a == b { a.len() * (a.len() - 1) / 2 } else { a.len() * b.len() });
             n
         };
         assert_eq!(pairs(&dense), pairs(&sparse), "the far point has no neighbours");

@@ -136,7 +136,7 @@ impl Scene {
         }
         let radius = config.match_radius_m;
         let grid = Grid::build(radius, vertices.iter().map(|v| &v.point));
-        let matches = match_pairs(&vertices, &grid, radius);
+        let matches = match_pairs(&vertices, &grid, radius, order.len());
         let partners = Csr::from_edges(vertices.len(), &matches);
         let groups = Groups::new(vertices.len(), &matches);
         let mut group_of = vec![0; vertices.len()];
@@ -206,41 +206,81 @@ impl Candidate {
 
 /// Every pair of same-class detections of different UAVs closer than `radius`, matched one-to-one per UAV
 /// pair, nearest first.
-fn match_pairs(vertices: &[Vertex], grid: &Grid, radius: f64) -> Vec<(u32, u32)> {
+fn match_pairs(vertices: &[Vertex], grid: &Grid, radius: f64, uavs: usize) -> Vec<(u32, u32)> {
     let r2 = radius * radius;
+    // The points again, in grid order and packed, so the neighbourhood scan reads memory in sequence.
+    let order = grid.members();
+    let packed: Vec<([f64; 3], u64)> = order
+        .iter()
+        .map(|&v| {
+            let v = &vertices[v as usize];
+            ([v.point.x, v.point.y, v.point.z], ((v.class.0 as u64) << 32) | v.uav as u64)
+        })
+        .collect();
     let mut candidates: Vec<Candidate> = Vec::with_capacity(vertices.len() * 2);
-    let mut consider = |a: u32, b: u32| {
-        let (va, vb) = (&vertices[a as usize], &vertices[b as usize]);
-        if va.uav != vb.uav && va.class == vb.class {
-            let d2 = va.point.distance_squared(&vb.point);
+    let mut consider = |i: usize, j: usize| {
+        let ((pa, ta), (pb, tb)) = (&packed[i], &packed[j]);
+        // Same class (high half), different UAV (low half).
+        if ta >> 32 == tb >> 32 && ta != tb {
+            let d2 = (pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2) + (pa[2] - pb[2]).powi(2);
             if d2 < r2 {
-                let ((lo, ul), (hi, uh)) = if a < b { ((a, va.uav), (b, vb.uav)) } else { ((b, vb.uav), (a, va.uav)) };
+                let (a, b) = (order[i], order[j]);
+                let ((lo, ul), (hi, uh)) =
+                    if a < b { ((a, *ta as u32), (b, *tb as u32)) } else { ((b, *tb as u32), (a, *ta as u32)) };
                 candidates.push(Candidate::new(ul, uh, d2, lo, hi));
             }
         }
     };
     grid.for_each_neighbourhood(|here, there| {
-        if std::ptr::eq(here, there) {
-            for (i, &a) in here.iter().enumerate() {
-                for &b in &here[i + 1..] {
-                    consider(a, b);
+        if here == there {
+            for i in here.clone() {
+                for j in i + 1..here.end {
+                    consider(i, j);
                 }
             }
         } else {
-            for &a in here {
-                for &b in there {
-                    consider(a, b);
+            for i in here {
+                for j in there.clone() {
+                    consider(i, j);
                 }
             }
         }
     });
-    one_to_one(candidates, vertices.len())
+    one_to_one(candidates, vertices.len(), Some(uavs))
 }
 
 /// Greedy one-to-one matching within each UAV pair, nearest first, ties broken by canonical order.
-/// Vertex ids must be below `n`.
-pub(crate) fn one_to_one(mut candidates: Vec<Candidate>, n: usize) -> Vec<(u32, u32)> {
-    candidates.sort_unstable();
+/// Vertex ids must be below `n`. With `uavs` = the number of UAV indices (all below it), candidates are
+/// bucketed by pair with a counting sort and only each pair's few candidates are sorted; otherwise (or when the
+/// pair table would be large) one global sort orders them. Both give the same order.
+pub(crate) fn one_to_one(mut candidates: Vec<Candidate>, n: usize, uavs: Option<usize>) -> Vec<(u32, u32)> {
+    match uavs {
+        Some(u) if u * u <= 8 * candidates.len() + 65_536 => {
+            let slot = |c: &Candidate| {
+                let p = c.pair();
+                (p >> 16) as usize * u + (p & 0xFFFF) as usize
+            };
+            let mut starts = vec![0u32; u * u + 1];
+            for c in &candidates {
+                starts[slot(c) + 1] += 1;
+            }
+            for i in 0..u * u {
+                starts[i + 1] += starts[i];
+            }
+            let mut fill = starts.clone();
+            let mut placed = vec![Candidate(0); candidates.len()];
+            for c in &candidates {
+                let s = slot(c);
+                placed[fill[s] as usize] = *c;
+                fill[s] += 1;
+            }
+            for w in starts.windows(2).filter(|w| w[1] - w[0] > 1) {
+                placed[w[0] as usize..w[1] as usize].sort_unstable();
+            }
+            candidates = placed;
+        }
+        _ => candidates.sort_unstable(),
+    }
     // used[v] == run: v is already matched within the current pair.
     let mut used = vec![u32::MAX; n];
     let mut run = 0u32;

@@ -95,7 +95,7 @@ impl Scene {
             })
             .collect();
         let n_local = kept.len() + fresh.len();
-        edges.extend(one_to_one(fresh_candidates, n_local));
+        edges.extend(one_to_one(fresh_candidates, n_local, None));
 
         let adjacency = Csr::from_edges(n_local, &edges);
         let groups = Groups::new(n_local, &edges);

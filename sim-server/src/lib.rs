@@ -1,2 +1,19 @@
-//! The embedded city simulator. Its issue fills this crate: world generation, traffic, UAV dynamics, the CPU
-//! rasteriser, ground truth and the Zenoh server.
+//! The embedded city simulator of the ConvCAO swarm.
+//!
+//! - [`city`]: the seeded procedural city and the three operational areas;
+//! - [`traffic`], [`objects`]: vehicles, pedestrians and parked cars;
+//! - [`dynamics`], [`world`]: multirotors at fixed altitudes, collisions, the clock;
+//! - [`camera`], [`render`], [`solid`]: pinhole cameras and the CPU rasteriser (RGB, depth, object ids);
+//! - [`truth`]: ground truth for evaluation only; [`map`], [`image_io`]: pictures.
+
+pub mod camera;
+pub mod city;
+pub mod dynamics;
+pub mod image_io;
+pub mod map;
+pub mod objects;
+pub mod render;
+pub mod solid;
+pub mod traffic;
+pub mod truth;
+pub mod world;

@@ -1,12 +1,145 @@
-use clap::Parser;
+//! `sim-server`: the embedded city simulator. `snapshot` renders one view and writes what a person wants to
+//! look at; `serve` (the Zenoh server) and `dataset` follow.
 
-/// The ConvCAO city simulator (not yet implemented: see the sim-server issue).
+use clap::{Parser, Subcommand};
+use convcao_proto::{MonitorPose, UavId};
+use convcao_sim::camera::CameraSpec;
+use convcao_sim::image_io::{self, Canvas};
+use convcao_sim::map::{self, MapFrame};
+use convcao_sim::truth;
+use convcao_sim::world::World;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// The ConvCAO city simulator: a seeded procedural city with traffic, UAVs and RGB + depth cameras.
 #[derive(Parser)]
 #[command(version, about)]
-struct Cli {}
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
 
-fn main() -> std::process::ExitCode {
-    let _ = Cli::parse();
-    eprintln!("sim-server: the simulator is not implemented yet");
-    std::process::ExitCode::FAILURE
+#[derive(Subcommand)]
+enum Command {
+    /// Render one UAV view and write rgb.png, depth.pfm (lossless metres), depth.png (for the eye), truth.json
+    /// and map.png (the city from above with the three areas and the camera footprint) into DIR.
+    Snapshot {
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Operational area (1, 2 or 3) the pose belongs to; it is highlighted and the pose checked against it.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=3))]
+        area: u8,
+        /// UAV pose as x,y,yaw (metres, metres, degrees).
+        #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
+        pose: MonitorPose,
+        /// Altitude slot: 14 m + 0.5 m per slot.
+        #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=255))]
+        uav_slot: u32,
+        /// Simulated steps of traffic before the snapshot.
+        #[arg(long, default_value_t = 5)]
+        warmup_steps: u32,
+        #[arg(long, default_value_t = 320)]
+        width: u32,
+        #[arg(long, default_value_t = 240)]
+        height: u32,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn parse_pose(s: &str) -> Result<MonitorPose, String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let [x, y, yaw] = parts.as_slice() else { return Err(format!("expected x,y,yaw, got {s:?}")) };
+    let num = |v: &str| {
+        v.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| format!("{v:?} is not a finite number"))
+    };
+    let (x, y, yaw) = (num(x)?, num(y)?, num(yaw)?);
+    if x.abs() > 10_000.0 || y.abs() > 10_000.0 {
+        return Err(format!("position ({x}, {y}) is outside the world"));
+    }
+    Ok(MonitorPose::new(x, y, yaw.to_radians()))
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Snapshot { seed, area, pose, uav_slot, warmup_steps, width, height, out } => {
+            snapshot(seed, area, pose, uav_slot, warmup_steps, CameraSpec { width, height, ..Default::default() }, &out)
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sim-server: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn snapshot(
+    seed: u64,
+    area: u8,
+    pose: MonitorPose,
+    slot: u32,
+    warmup: u32,
+    spec: CameraSpec,
+    out: &std::path::Path,
+) -> Result<(), String> {
+    spec.validate().map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut world = World::new(seed, spec);
+    let area_shape = &world.city.areas[area as usize - 1];
+    if !area_shape.contains_with_margin(pose.x, pose.y, 0.0) {
+        eprintln!("sim-server: note: pose ({:.1}, {:.1}) lies outside area #{area}", pose.x, pose.y);
+    }
+    world.spawn(UavId(0), slot, pose);
+    for _ in 0..warmup {
+        world.advance();
+    }
+    let uav = world.uavs[&UavId(0)];
+    let camera = world.camera_of(&uav);
+    let objects = world.traffic.objects();
+    let frame = world.render(&camera, &objects);
+    let io = |r: std::io::Result<()>, what: &str| r.map_err(|e| format!("cannot write {what}: {e}"));
+    io(
+        image_io::write_png(
+            &out.join("rgb.png"),
+            frame.width,
+            frame.height,
+            png::ColorType::Rgb,
+            png::BitDepth::Eight,
+            &frame.rgb,
+        ),
+        "rgb.png",
+    )?;
+    io(image_io::write_pfm(&out.join("depth.pfm"), frame.width, frame.height, &frame.depth), "depth.pfm")?;
+    io(
+        image_io::depth_picture(frame.width, frame.height, &frame.depth, 8.0, 200.0).save_png(&out.join("depth.png")),
+        "depth.png",
+    )?;
+    let seen = truth::in_view(&camera, &frame, &objects);
+    let json = serde_json::json!({
+        "seed": seed, "area": area, "step": world.step,
+        "camera": { "position": [camera.position.x, camera.position.y, camera.position.z], "yaw_deg": camera.yaw.to_degrees(),
+                    "pitch_deg": -spec.pitch_down_deg, "intrinsics": { "width": camera.k.width, "height": camera.k.height,
+                    "fx": camera.k.fx, "fy": camera.k.fy, "cx": camera.k.cx, "cy": camera.k.cy } },
+        "objects": seen,
+    });
+    io(std::fs::write(out.join("truth.json"), serde_json::to_string_pretty(&json).expect("json")), "truth.json")?;
+    let frame_map = MapFrame::city(0.75);
+    let mut picture: Canvas = map::draw_city(&world.city, &frame_map);
+    map::draw_objects(&mut picture, &frame_map, &objects);
+    map::draw_areas(&mut picture, &frame_map, &world.city.areas);
+    map::draw_uav(&mut picture, &frame_map, &camera, map::AREA_COLORS[area as usize - 1]);
+    io(picture.save_png(&out.join("map.png")), "map.png")?;
+    let visible = seen.iter().filter(|o| o.visible_px > 0).count();
+    println!(
+        "wrote {}: {}x{} frame, {} objects of interest in view ({} visible)",
+        out.display(),
+        frame.width,
+        frame.height,
+        seen.len(),
+        visible
+    );
+    Ok(())
 }

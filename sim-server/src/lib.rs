@@ -8,6 +8,7 @@
 
 pub mod camera;
 pub mod city;
+pub mod dataset;
 pub mod dynamics;
 pub mod image_io;
 pub mod map;

@@ -21,8 +21,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Render one UAV view and write rgb.png, depth.pfm (lossless metres), depth.png (for the eye), truth.json
-    /// and map.png (the city from above with the three areas and the camera footprint) into DIR.
+    /// Render one UAV view and write rgb.png, depth.pfm (lossless metres), depth.png (for the eye), truth.json,
+    /// truth_boxes.png (the ground-truth boxes drawn) and map.png (the city from above with the three areas and the camera footprint) into DIR.
     Snapshot {
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -38,6 +38,20 @@ enum Command {
         /// Simulated steps of traffic before the snapshot.
         #[arg(long, default_value_t = 5)]
         warmup_steps: u32,
+        #[arg(long, default_value_t = 320)]
+        width: u32,
+        #[arg(long, default_value_t = 240)]
+        height: u32,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Write N frames with YOLO labels (images/, labels/, depth/, classes.txt) into DIR, from poses sampled in
+    /// the three areas as the swarm would fly them, traffic moving between frames.
+    Dataset {
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+        frames: u32,
         #[arg(long, default_value_t = 320)]
         width: u32,
         #[arg(long, default_value_t = 240)]
@@ -62,11 +76,20 @@ fn parse_pose(s: &str) -> Result<MonitorPose, String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let mut cli_dataset = None;
     let result = match cli.command {
         Command::Snapshot { seed, area, pose, uav_slot, warmup_steps, width, height, out } => {
             snapshot(seed, area, pose, uav_slot, warmup_steps, CameraSpec { width, height, ..Default::default() }, &out)
         }
+        Command::Dataset { seed, frames, width, height, out } => {
+            cli_dataset = Some((seed, frames, CameraSpec { width, height, ..Default::default() }, out));
+            Ok(())
+        }
     };
+    let result = result.and_then(|()| match cli_dataset {
+        Some((seed, frames, spec, out)) => dataset(seed, frames, spec, &out),
+        None => Ok(()),
+    });
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -74,6 +97,21 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+fn dataset(seed: u64, frames: u32, spec: CameraSpec, out: &std::path::Path) -> Result<(), String> {
+    spec.validate().map_err(|e| e.to_string())?;
+    let started = std::time::Instant::now();
+    let labels = convcao_sim::dataset::export(seed, frames, spec, out, |done, total| {
+        if done == total || done % (total / 20).max(1) == 0 {
+            let rate = done as f64 / started.elapsed().as_secs_f64().max(1e-9);
+            eprint!("\r[{:<20}] {done}/{total} frames, {rate:.1}/s ", "#".repeat((20 * done / total) as usize));
+        }
+    })
+    .map_err(|e| format!("cannot write the dataset into {}: {e}", out.display()))?;
+    eprintln!();
+    println!("wrote {frames} frames with {labels} labels into {}", out.display());
+    Ok(())
 }
 
 fn snapshot(
@@ -118,6 +156,17 @@ fn snapshot(
         "depth.png",
     )?;
     let seen = truth::in_view(&camera, &frame, &objects);
+    let mut boxes = Canvas { width: frame.width, height: frame.height, rgb: frame.rgb.clone() };
+    for o in seen.iter().filter(|o| o.visible_px > 0) {
+        let [u0, v0, u1, v1] = o.bbox.map(|v| v as f64);
+        let color = match o.class {
+            "car" => [255, 230, 0],
+            "truck" => [255, 80, 200],
+            _ => [0, 230, 255],
+        };
+        boxes.polygon(&[(u0, v0), (u1 - 1.0, v0), (u1 - 1.0, v1 - 1.0), (u0, v1 - 1.0)], color, 1);
+    }
+    io(boxes.save_png(&out.join("truth_boxes.png")), "truth_boxes.png")?;
     let json = serde_json::json!({
         "seed": seed, "area": area, "step": world.step,
         "camera": { "position": [camera.position.x, camera.position.y, camera.position.z], "yaw_deg": camera.yaw.to_degrees(),

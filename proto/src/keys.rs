@@ -148,6 +148,14 @@ impl Keys {
         format!("{}/uav/{uav}/despawn", self.prefix)
     }
 
+    pub fn spawns_all(&self) -> String {
+        format!("{}/uav/*/spawn", self.prefix)
+    }
+
+    pub fn despawns_all(&self) -> String {
+        format!("{}/uav/*/despawn", self.prefix)
+    }
+
     pub fn contributions(&self) -> String {
         format!("{}/coordinator/contributions", self.prefix)
     }

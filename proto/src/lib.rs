@@ -22,3 +22,6 @@ pub use classes::ClassId;
 pub use codec::{DecodeError, Message, MessageKind, PROTOCOL_VERSION, decode, encode};
 pub use geometry::{MonitorPose, Point3, UavId, wrap_angle};
 pub use validate::{Validate, ValidationError};
+
+#[cfg(feature = "net")]
+pub mod net;

@@ -14,6 +14,7 @@ pub mod image_io;
 pub mod map;
 pub mod objects;
 pub mod render;
+pub mod server;
 pub mod solid;
 pub mod traffic;
 pub mod truth;

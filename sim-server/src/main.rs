@@ -1,15 +1,19 @@
-//! `sim-server`: the embedded city simulator. `snapshot` renders one view and writes what a person wants to
-//! look at; `serve` (the Zenoh server) and `dataset` follow.
+//! `sim-server`: the embedded city simulator. `serve` runs it on Zenoh in the swarm's lockstep; `snapshot`
+//! renders one view and writes what a person wants to look at; `dataset` writes labelled frames.
 
 use clap::{Parser, Subcommand};
+use convcao_proto::keys::RunName;
+use convcao_proto::net::{Mode, NetConfig};
 use convcao_proto::{MonitorPose, UavId};
 use convcao_sim::camera::CameraSpec;
 use convcao_sim::image_io::{self, Canvas};
 use convcao_sim::map::{self, MapFrame};
+use convcao_sim::server::{ServerConfig, serve};
 use convcao_sim::truth;
 use convcao_sim::world::World;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
 /// The ConvCAO city simulator: a seeded procedural city with traffic, UAVs and RGB + depth cameras.
 #[derive(Parser)]
@@ -45,6 +49,41 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Serve the world over Zenoh in the swarm's lockstep (see DESIGN.md) until --max-steps or Ctrl-C; prints a
+    /// JSON summary (steps, timeouts, refused messages by reason) at the end.
+    Serve {
+        /// Run name: the key space is convcao/<run>/….
+        #[arg(long, default_value = "default")]
+        run: String,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Operational area (1, 2 or 3) where UAVs spawn unless they ask for a pose.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=3))]
+        area: u8,
+        #[arg(long, default_value_t = 320)]
+        width: u32,
+        #[arg(long, default_value_t = 240)]
+        height: u32,
+        /// Longest wait for the live UAVs' commands before a step advances anyway, ms.
+        #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(10..=600_000))]
+        step_timeout_ms: u64,
+        /// UAVs to wait for before the first step.
+        #[arg(long, default_value_t = 1)]
+        expect_uavs: usize,
+        /// Longest wait for them, ms.
+        #[arg(long, default_value_t = 30_000)]
+        start_timeout_ms: u64,
+        #[arg(long)]
+        max_steps: Option<u64>,
+        /// Do not publish ground truth.
+        #[arg(long)]
+        no_truth: bool,
+        #[command(flatten)]
+        net: NetArgs,
+        /// Also write the summary JSON here.
+        #[arg(long)]
+        summary: Option<PathBuf>,
+    },
     /// Write N frames with YOLO labels (images/, labels/, depth/, classes.txt) into DIR, from poses sampled in
     /// the three areas as the swarm would fly them, traffic moving between frames.
     Dataset {
@@ -59,6 +98,40 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+/// Zenoh endpoints, shared by every process's command line.
+#[derive(clap::Args, Debug, Clone)]
+struct NetArgs {
+    /// Zenoh mode: peer, client or router.
+    #[arg(long, default_value = "peer")]
+    mode: String,
+    /// Endpoint to listen on (repeatable), e.g. tcp/127.0.0.1:7447.
+    #[arg(long)]
+    listen: Vec<String>,
+    /// Endpoint to connect to (repeatable): one router or peer is enough to span hosts.
+    #[arg(long)]
+    connect: Vec<String>,
+    /// Link lease, ms: a process silent this long is taken as gone.
+    #[arg(long, default_value_t = 1000)]
+    lease_ms: u64,
+    /// A Zenoh configuration file for anything else (the options above override it).
+    #[arg(long)]
+    zenoh_config: Option<PathBuf>,
+}
+
+impl NetArgs {
+    fn config(&self) -> Result<NetConfig, String> {
+        let config = NetConfig {
+            mode: Mode::parse(&self.mode).map_err(|e| e.to_string())?,
+            listen: self.listen.clone(),
+            connect: self.connect.clone(),
+            lease_ms: self.lease_ms,
+            zenoh_config: self.zenoh_config.clone(),
+        };
+        config.validate().map_err(|e| e.to_string())?;
+        Ok(config)
+    }
 }
 
 fn parse_pose(s: &str) -> Result<MonitorPose, String> {
@@ -81,6 +154,35 @@ fn main() -> ExitCode {
         Command::Snapshot { seed, area, pose, uav_slot, warmup_steps, width, height, out } => {
             snapshot(seed, area, pose, uav_slot, warmup_steps, CameraSpec { width, height, ..Default::default() }, &out)
         }
+        Command::Serve {
+            run,
+            seed,
+            area,
+            width,
+            height,
+            step_timeout_ms,
+            expect_uavs,
+            start_timeout_ms,
+            max_steps,
+            no_truth,
+            net,
+            summary,
+        } => {
+            let spec = CameraSpec { width, height, ..Default::default() };
+            serve_command(
+                run,
+                seed,
+                area,
+                spec,
+                step_timeout_ms,
+                expect_uavs,
+                start_timeout_ms,
+                max_steps,
+                !no_truth,
+                net,
+                summary,
+            )
+        }
         Command::Dataset { seed, frames, width, height, out } => {
             cli_dataset = Some((seed, frames, CameraSpec { width, height, ..Default::default() }, out));
             Ok(())
@@ -97,6 +199,58 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn serve_command(
+    run: String,
+    seed: u64,
+    area: u8,
+    spec: CameraSpec,
+    step_timeout_ms: u64,
+    expect_uavs: usize,
+    start_timeout_ms: u64,
+    max_steps: Option<u64>,
+    publish_truth: bool,
+    net: NetArgs,
+    summary_path: Option<PathBuf>,
+) -> Result<(), String> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info,zenoh=warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    spec.validate().map_err(|e| e.to_string())?;
+    let run = RunName::new(&run).map_err(|e| e.to_string())?;
+    let zenoh_config = net.config()?.zenoh().map_err(|e| e.to_string())?;
+    let config = ServerConfig {
+        run,
+        seed,
+        area: area as usize - 1,
+        camera: spec,
+        step_timeout: Duration::from_millis(step_timeout_ms),
+        expect_uavs,
+        start_timeout: Duration::from_millis(start_timeout_ms),
+        max_steps,
+        publish_truth,
+    };
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().map_err(|e| e.to_string())?;
+    let summary = runtime.block_on(async {
+        let session = zenoh::open(zenoh_config).await.map_err(|e| format!("cannot open the Zenoh session: {e}"))?;
+        let stop = async {
+            let _ = tokio::signal::ctrl_c().await;
+        };
+        let summary = serve(&session, config, stop).await.map_err(|e| format!("zenoh: {e}"))?;
+        let _ = session.close().await;
+        Ok::<_, String>(summary)
+    })?;
+    let json = serde_json::to_string_pretty(&summary).expect("json");
+    println!("{json}");
+    if let Some(path) = summary_path {
+        std::fs::write(&path, &json).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    }
+    Ok(())
 }
 
 fn dataset(seed: u64, frames: u32, spec: CameraSpec, out: &std::path::Path) -> Result<(), String> {

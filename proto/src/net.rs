@@ -1,0 +1,120 @@
+//! Zenoh session configuration shared by every process (feature `net`): explicit endpoints, no multicast
+//! scouting, and link leases short enough that a killed process is noticed in about a second.
+
+use std::path::PathBuf;
+use thiserror::Error;
+
+/// The role of a session in the Zenoh network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mode {
+    #[default]
+    Peer,
+    Client,
+    Router,
+}
+
+impl Mode {
+    fn as_str(self) -> &'static str {
+        match self {
+            Mode::Peer => "peer",
+            Mode::Client => "client",
+            Mode::Router => "router",
+        }
+    }
+
+    pub fn parse(s: &str) -> Result<Self, NetError> {
+        match s {
+            "peer" => Ok(Mode::Peer),
+            "client" => Ok(Mode::Client),
+            "router" => Ok(Mode::Router),
+            other => Err(NetError::BadMode(other.to_owned())),
+        }
+    }
+}
+
+/// How a process joins the network.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NetConfig {
+    pub mode: Mode,
+    /// Endpoints to listen on, e.g. `tcp/127.0.0.1:7447`.
+    pub listen: Vec<String>,
+    /// Endpoints to connect to.
+    pub connect: Vec<String>,
+    /// Link lease: a peer silent this long is gone, milliseconds.
+    pub lease_ms: u64,
+    /// A Zenoh configuration file for everything else; the fields above override it.
+    pub zenoh_config: Option<PathBuf>,
+}
+
+impl Default for NetConfig {
+    fn default() -> Self {
+        Self { mode: Mode::Peer, listen: Vec::new(), connect: Vec::new(), lease_ms: 1000, zenoh_config: None }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum NetError {
+    #[error("zenoh mode must be peer, client or router, got {0:?}")]
+    BadMode(String),
+    #[error("endpoint {0:?} is not of the form <proto>/<address> with proto tcp, udp, tls, quic or unixsock-stream")]
+    BadEndpoint(String),
+    #[error("lease must be within 100..=60000 ms, got {0}")]
+    BadLease(u64),
+    #[error("zenoh configuration: {0}")]
+    Zenoh(String),
+}
+
+fn check_endpoint(e: &str) -> Result<(), NetError> {
+    let ok = ["tcp/", "udp/", "tls/", "quic/", "unixsock-stream/"]
+        .iter()
+        .any(|p| e.strip_prefix(p).is_some_and(|rest| !rest.is_empty() && !rest.contains(char::is_whitespace)));
+    if ok { Ok(()) } else { Err(NetError::BadEndpoint(e.to_owned())) }
+}
+
+impl NetConfig {
+    pub fn validate(&self) -> Result<(), NetError> {
+        self.listen.iter().chain(&self.connect).try_for_each(|e| check_endpoint(e))?;
+        if !(100..=60_000).contains(&self.lease_ms) {
+            return Err(NetError::BadLease(self.lease_ms));
+        }
+        Ok(())
+    }
+
+    /// The Zenoh configuration for this process.
+    pub fn zenoh(&self) -> Result<zenoh::Config, NetError> {
+        self.validate()?;
+        let z = |e: zenoh::Error| NetError::Zenoh(e.to_string());
+        let mut config = match &self.zenoh_config {
+            Some(path) => zenoh::Config::from_file(path).map_err(z)?,
+            None => zenoh::Config::default(),
+        };
+        let json = |v: &[String]| serde_json::to_string(v).expect("strings serialise");
+        config.insert_json5("mode", &format!("{:?}", self.mode.as_str())).map_err(z)?;
+        config.insert_json5("scouting/multicast/enabled", "false").map_err(z)?;
+        config.insert_json5("listen/endpoints", &json(&self.listen)).map_err(z)?;
+        config.insert_json5("connect/endpoints", &json(&self.connect)).map_err(z)?;
+        config.insert_json5("transport/link/tx/lease", &self.lease_ms.to_string()).map_err(z)?;
+        config.insert_json5("transport/link/tx/keep_alive", "4").map_err(z)?;
+        // Clients and peers keep trying to reach a restarted router or peer.
+        config.insert_json5("connect/timeout_ms", "-1").map_err(z)?;
+        config.insert_json5("connect/exit_on_failure", "false").map_err(z)?;
+        Ok(config)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn endpoints_are_checked() {
+        let mut c = NetConfig { listen: vec!["tcp/127.0.0.1:7447".into()], ..Default::default() };
+        assert!(c.zenoh().is_ok());
+        c.connect = vec!["127.0.0.1:7447".into()];
+        assert_eq!(c.validate(), Err(NetError::BadEndpoint("127.0.0.1:7447".into())));
+        c.connect.clear();
+        c.lease_ms = 5;
+        assert_eq!(c.validate(), Err(NetError::BadLease(5)));
+        assert!(Mode::parse("router").is_ok() && Mode::parse("master").is_err());
+    }
+}

@@ -10,6 +10,7 @@
 //! values, with a typed [`DecodeError`], and never panics.
 
 pub mod area;
+pub mod camera;
 pub mod classes;
 pub mod codec;
 pub mod geometry;

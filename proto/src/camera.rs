@@ -1,0 +1,58 @@
+//! The camera model of the wire: how a pixel and its depth become a world point, for any process that reads a
+//! [`SensorFrame`](crate::messages::SensorFrame).
+//!
+//! Camera frame: x right, y down, z forward. The camera's forward axis is (cos ψ cos θ, sin ψ cos θ, sin θ) for
+//! yaw ψ and pitch θ (negative looking down), its right axis (sin ψ, −cos ψ, 0) rotated by the roll about the
+//! forward axis; pixel centres sit at integer + 0.5; depth is the range along the pixel's ray.
+
+use crate::Point3;
+use crate::messages::{CameraPose, Intrinsics};
+
+/// The camera's right, down and forward axes in the world frame.
+pub fn axes(pose: &CameraPose) -> [[f64; 3]; 3] {
+    let (sy, cy) = pose.yaw.sin_cos();
+    let (sp, cp) = pose.pitch.sin_cos();
+    let forward = [cy * cp, sy * cp, sp];
+    let right0 = [sy, -cy, 0.0];
+    // down = forward × right, before roll.
+    let down0 = [
+        forward[1] * right0[2] - forward[2] * right0[1],
+        forward[2] * right0[0] - forward[0] * right0[2],
+        forward[0] * right0[1] - forward[1] * right0[0],
+    ];
+    let (sr, cr) = pose.roll.sin_cos();
+    let right: [f64; 3] = std::array::from_fn(|i| cr * right0[i] + sr * down0[i]);
+    let down: [f64; 3] = std::array::from_fn(|i| -sr * right0[i] + cr * down0[i]);
+    [right, down, forward]
+}
+
+/// The world point at `range` metres along the ray through pixel coordinates (u, v).
+pub fn unproject(pose: &CameraPose, k: &Intrinsics, u: f64, v: f64, range: f64) -> Point3 {
+    let c = [(u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0];
+    let n = (c[0] * c[0] + c[1] * c[1] + 1.0).sqrt();
+    let a = axes(pose);
+    let w: [f64; 3] = std::array::from_fn(|j| (a[0][j] * c[0] + a[1][j] * c[1] + a[2][j] * c[2]) * range / n);
+    Point3::new(pose.position.x + w[0], pose.position.y + w[1], pose.position.z + w[2])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn looking_down_at_45_degrees() {
+        let pose = CameraPose {
+            position: Point3::new(0.0, 0.0, 14.0),
+            yaw: 0.0,
+            pitch: -std::f64::consts::FRAC_PI_4,
+            roll: 0.0,
+        };
+        let k = Intrinsics { width: 320, height: 240, fx: 160.0, fy: 160.0, cx: 160.0, cy: 120.0 };
+        let p = unproject(&pose, &k, 160.0, 120.0, 14.0 * 2f64.sqrt());
+        assert!(p.distance(&Point3::new(14.0, 0.0, 0.0)) < 1e-9);
+        // Right of the image centre is −y when looking along +x; below it is nearer.
+        assert!(unproject(&pose, &k, 300.0, 120.0, 20.0).y < 0.0);
+        let a = axes(&pose);
+        assert!((a[1][2] + std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-12, "down has a downward component");
+    }
+}

@@ -75,12 +75,9 @@ pub struct Camera {
 
 impl Camera {
     pub fn new(spec: CameraSpec, position: Point3, yaw: f64) -> Self {
-        let (sy, cy) = yaw.sin_cos();
-        let (sp, cp) = spec.pitch_down_deg.to_radians().sin_cos();
-        let forward = [cy * cp, sy * cp, -sp];
-        let right = [sy, -cy, 0.0];
-        let down = [-cy * sp, -sy * sp, -cp];
-        Self { spec, k: spec.intrinsics(), position, yaw, axes: [right, down, forward] }
+        let pose = CameraPose { position, yaw, pitch: -spec.pitch_down_deg.to_radians(), roll: 0.0 };
+        // The wire's camera model, so that what the simulator renders is what an agent unprojects.
+        Self { spec, k: spec.intrinsics(), position, yaw, axes: convcao_proto::camera::axes(&pose) }
     }
 
     pub fn pose(&self) -> CameraPose {

@@ -42,10 +42,8 @@ enum Command {
         /// Simulated steps of traffic before the snapshot.
         #[arg(long, default_value_t = 5)]
         warmup_steps: u32,
-        #[arg(long, default_value_t = 320)]
-        width: u32,
-        #[arg(long, default_value_t = 240)]
-        height: u32,
+        #[command(flatten)]
+        image: ImageArgs,
         #[arg(long)]
         out: PathBuf,
     },
@@ -60,10 +58,8 @@ enum Command {
         /// Operational area (1, 2 or 3) where UAVs spawn unless they ask for a pose.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=3))]
         area: u8,
-        #[arg(long, default_value_t = 320)]
-        width: u32,
-        #[arg(long, default_value_t = 240)]
-        height: u32,
+        #[command(flatten)]
+        image: ImageArgs,
         /// Longest wait for the live UAVs' commands before a step advances anyway, ms.
         #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(10..=600_000))]
         step_timeout_ms: u64,
@@ -91,13 +87,28 @@ enum Command {
         seed: u64,
         #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
         frames: u32,
-        #[arg(long, default_value_t = 320)]
-        width: u32,
-        #[arg(long, default_value_t = 240)]
-        height: u32,
+        #[command(flatten)]
+        image: ImageArgs,
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+/// Image size of the UAV cameras.
+#[derive(clap::Args, Debug, Clone, Copy)]
+struct ImageArgs {
+    /// Image width, pixels (8..=1024).
+    #[arg(long, default_value_t = 320)]
+    width: u32,
+    /// Image height, pixels (8..=1024).
+    #[arg(long, default_value_t = 240)]
+    height: u32,
+}
+
+impl ImageArgs {
+    fn spec(&self) -> CameraSpec {
+        CameraSpec { width: self.width, height: self.height, ..Default::default() }
+    }
 }
 
 /// Zenoh endpoints, shared by every process's command line.
@@ -149,17 +160,15 @@ fn parse_pose(s: &str) -> Result<MonitorPose, String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let mut cli_dataset = None;
     let result = match cli.command {
-        Command::Snapshot { seed, area, pose, uav_slot, warmup_steps, width, height, out } => {
-            snapshot(seed, area, pose, uav_slot, warmup_steps, CameraSpec { width, height, ..Default::default() }, &out)
+        Command::Snapshot { seed, area, pose, uav_slot, warmup_steps, image, out } => {
+            snapshot(seed, area, pose, uav_slot, warmup_steps, image.spec(), &out)
         }
         Command::Serve {
             run,
             seed,
             area,
-            width,
-            height,
+            image,
             step_timeout_ms,
             expect_uavs,
             start_timeout_ms,
@@ -167,31 +176,21 @@ fn main() -> ExitCode {
             no_truth,
             net,
             summary,
-        } => {
-            let spec = CameraSpec { width, height, ..Default::default() };
-            serve_command(
-                run,
-                seed,
-                area,
-                spec,
-                step_timeout_ms,
-                expect_uavs,
-                start_timeout_ms,
-                max_steps,
-                !no_truth,
-                net,
-                summary,
-            )
-        }
-        Command::Dataset { seed, frames, width, height, out } => {
-            cli_dataset = Some((seed, frames, CameraSpec { width, height, ..Default::default() }, out));
-            Ok(())
-        }
+        } => serve_command(
+            run,
+            seed,
+            area,
+            image.spec(),
+            step_timeout_ms,
+            expect_uavs,
+            start_timeout_ms,
+            max_steps,
+            !no_truth,
+            net,
+            summary,
+        ),
+        Command::Dataset { seed, frames, image, out } => dataset(seed, frames, image.spec(), &out),
     };
-    let result = result.and_then(|()| match cli_dataset {
-        Some((seed, frames, spec, out)) => dataset(seed, frames, spec, &out),
-        None => Ok(()),
-    });
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

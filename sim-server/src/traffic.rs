@@ -4,7 +4,7 @@
 //! Every road carries two lanes each way (right-hand traffic). Each lane has its own seeded demand, so some
 //! streets are busy and some are quiet; lights at every crossroads alternate north–south and east–west with
 //! seeded offsets, so queues build and dissolve over time. The lanes through the centre go round the
-//! roundabout counter-clockwise instead of across its island. A vehicle leaving the city re-enters at the far
+//! roundabout counter-clockwise instead of across its island; entering traffic yields to traffic on the ring. A vehicle leaving the city re-enters at the far
 //! end of its lane, so the density stays what the seed made it.
 
 use crate::city::{BLOCK_PITCH_M, City, HALF_EXTENT_M, LANE_WIDTH_M, ROAD_HALF_WIDTH_M, ROADS_PER_SIDE, SIDEWALK_M};
@@ -212,6 +212,19 @@ impl Traffic {
             let (va, vb) = (&self.vehicles[a], &self.vehicles[b]);
             va.lane.cmp(&vb.lane).then(va.progress.total_cmp(&vb.progress))
         });
+        // Where the vehicles on the roundabout are: (ring index, angle, lane), for yielding and spacing across lanes.
+        let ring: Vec<(usize, f64, usize)> = self
+            .vehicles
+            .iter()
+            .filter_map(|v| {
+                let lane = self.lanes[v.lane];
+                let reach = RING_RADII[lane.index] + 1.5;
+                (lane.road == 0.0 && v.progress.abs() < reach).then(|| {
+                    let (x, y, _) = lane.pose(v.progress * lane.dir);
+                    (lane.index, y.atan2(x), v.lane)
+                })
+            })
+            .collect();
         let mut new_speed = vec![0.0; self.vehicles.len()];
         for (pos, &i) in order.iter().enumerate() {
             let v = &self.vehicles[i];
@@ -234,9 +247,29 @@ impl Traffic {
             if in_city && !centre && lane.north_south != self.green_north_south(a, b, t) && to_stop < 25.0 {
                 limit = limit.min((to_stop / 1.5).max(0.0));
             }
-            // Slow through the roundabout.
+            // Slow through the roundabout; on it, keep the distance to whoever is ahead on the ring (from any
+            // lane); before it, yield to traffic already circulating towards the entry.
             if lane.road == 0.0 && v.progress.abs() < 30.0 {
                 limit = limit.min(5.5);
+                let r = RING_RADII[lane.index];
+                let reach = r + 1.5;
+                let ccw = |from: f64, to: f64| (to - from).rem_euclid(2.0 * PI);
+                let others = ring.iter().filter(|(k, _, l)| *k == lane.index && *l != v.lane);
+                if v.progress.abs() < reach {
+                    let (x, y, _) = lane.pose(v.progress * lane.dir);
+                    let me = y.atan2(x);
+                    if let Some(ahead) = others.map(|(_, a, _)| ccw(me, *a)).filter(|d| *d > 1e-9).reduce(f64::min) {
+                        let gap = r * ahead - v.kind.size()[0] - 1.5;
+                        limit = limit.min((gap / 1.2).max(0.0));
+                    }
+                } else if v.progress < -reach && v.progress > -reach - 20.0 {
+                    let entry = lane.heading() + PI;
+                    let busy = others.clone().any(|(_, a, _)| ccw(*a, entry) < 1.0 || ccw(entry, *a) < 0.45);
+                    if busy {
+                        let to_entry = -reach - v.progress - v.kind.size()[0] / 2.0;
+                        limit = limit.min((to_entry / 1.5).max(0.0));
+                    }
+                }
             }
             // Bounded acceleration and braking.
             new_speed[i] =
@@ -311,6 +344,47 @@ mod tests {
         assert!(moved > start.len() / 4, "{moved} of {} objects moved", start.len());
         let classes = |c| now.iter().filter(|o| o.class == c).count();
         assert!(classes(ClassId::CAR) > 200 && classes(ClassId::TRUCK) > 10 && classes(ClassId::PERSON) > 200);
+    }
+
+    /// Vehicles on the roundabout come from four directions onto the same ring: they must yield on entry and
+    /// keep their distance on it, so no two of them ever overlap there.
+    #[test]
+    fn vehicles_yield_on_the_roundabout() {
+        let city = City::generate(4);
+        let mut t = Traffic::generate(&city, 4);
+        let mut closest = f64::INFINITY;
+        let mut seen = 0;
+        let mut through = 0;
+        for _ in 0..150 {
+            let before: Vec<f64> = t.vehicles.iter().map(|v| v.progress).collect();
+            t.advance(2.0);
+            through += t
+                .vehicles
+                .iter()
+                .zip(&before)
+                .filter(|(v, b)| t.lanes[v.lane].road == 0.0 && **b < 0.0 && v.progress >= 0.0)
+                .count();
+            let on_ring: Vec<(usize, f64, f64)> = t
+                .vehicles
+                .iter()
+                .filter_map(|v| {
+                    let lane = t.lanes[v.lane];
+                    let (x, y, _) = lane.pose(v.progress * lane.dir);
+                    (lane.road == 0.0 && x.hypot(y) < RING_RADII[1] + 1.0).then_some((lane.index, x, y))
+                })
+                .collect();
+            seen += on_ring.len();
+            for (i, a) in on_ring.iter().enumerate() {
+                for b in &on_ring[i + 1..] {
+                    if a.0 == b.0 {
+                        closest = closest.min((a.1 - b.1).hypot(a.2 - b.2));
+                    }
+                }
+            }
+        }
+        assert!(seen > 100, "only {seen} sightings of vehicles on the ring");
+        assert!(through > 20, "only {through} vehicles went round the roundabout: it jams");
+        assert!(closest > 4.0, "two vehicles {closest:.2} m apart on the ring");
     }
 
     #[test]

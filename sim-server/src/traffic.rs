@@ -1,11 +1,13 @@
-//! Traffic: vehicles driving the lanes, queuing at traffic lights and slowing through the roundabout;
-//! pedestrians walking the sidewalks; vehicles parked in lots and driveways. Seeded and deterministic.
+//! Traffic: vehicles driving the lanes, queuing at traffic lights and yielding at the roundabout;
+//! pedestrians walking the sidewalks and over the zebra crossings; vehicles parked in lots and driveways.
+//! Seeded and deterministic.
 //!
 //! Every road carries two lanes each way (right-hand traffic). Each lane has its own seeded demand, so some
 //! streets are busy and some are quiet; lights at every crossroads alternate north–south and east–west with
 //! seeded offsets, so queues build and dissolve over time. The lanes through the centre go round the
-//! roundabout counter-clockwise instead of across its island; entering traffic yields to traffic on the ring. A vehicle leaving the city re-enters at the far
-//! end of its lane, so the density stays what the seed made it.
+//! roundabout counter-clockwise instead of across its island; entering traffic yields to traffic on the ring,
+//! which keeps its distance whatever lane it came from. A vehicle leaving the city re-enters at the far end of
+//! its lane, so the density stays what the seed made it.
 
 use crate::city::{BLOCK_PITCH_M, City, HALF_EXTENT_M, LANE_WIDTH_M, ROAD_HALF_WIDTH_M, ROADS_PER_SIDE, SIDEWALK_M};
 use crate::objects::{VehicleKind, pedestrian_solids, random_paint, vehicle_solids};

@@ -8,7 +8,7 @@ use std::collections::HashMap;
 
 /// Margins of the constraints.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct ConstraintConfig {
     /// Inward margin from the operational area's boundary, metres.
     pub area_margin_m: f64,

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # The whole test suite, from a fresh clone: unit, property, integration and end-to-end tests, the benches in
-# test mode (each run once, so they cannot rot) and the doc tests. Needs only the Rust toolchain.
+# test mode (each run once, so they cannot rot) and the doc tests. Needs the Rust toolchain and python3 with pip
+# (for the ONNX Runtime wheel, fetched once from PyPI into target/onnxruntime).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 
 command -v cargo >/dev/null || { echo "cargo not found: install Rust (https://rustup.rs) first" >&2; exit 1; }
 
+bash deploy/scripts/setup-onnxruntime.sh >/dev/null
 cargo test --workspace --all-targets
 cargo test --workspace --doc

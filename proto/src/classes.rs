@@ -31,6 +31,17 @@ impl ClassId {
     pub fn from_name(name: &str) -> Option<ClassId> {
         Self::OF_INTEREST.into_iter().find(|c| c.name() == Some(name))
     }
+
+    /// The class of interest that a detector's label stands for: this project's names, and the COCO names a
+    /// stock YOLO model uses (`bus` counts as a truck; `pedestrian` as a person). Case-insensitive.
+    pub fn from_model_label(label: &str) -> Option<ClassId> {
+        match label.trim().to_ascii_lowercase().as_str() {
+            "car" => Some(Self::CAR),
+            "truck" | "bus" => Some(Self::TRUCK),
+            "person" | "pedestrian" => Some(Self::PERSON),
+            _ => None,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -44,5 +55,7 @@ mod tests {
         }
         assert_eq!(ClassId::from_name("carrot"), None);
         assert_eq!(ClassId(77).name(), None);
+        assert_eq!(ClassId::from_model_label("Bus"), Some(ClassId::TRUCK));
+        assert_eq!(ClassId::from_model_label("kite"), None);
     }
 }

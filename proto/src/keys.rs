@@ -115,6 +115,11 @@ impl Keys {
         format!("{}/sim/uav/{uav}/frame", self.prefix)
     }
 
+    /// Selector for every UAV's sensor frames (the launcher keeps the last of each for its pictures).
+    pub fn frames_all(&self) -> String {
+        format!("{}/sim/uav/*/frame", self.prefix)
+    }
+
     pub fn state(&self, uav: UavId) -> String {
         format!("{}/sim/uav/{uav}/state", self.prefix)
     }

@@ -24,5 +24,7 @@ pub use codec::{DecodeError, Message, MessageKind, PROTOCOL_VERSION, decode, enc
 pub use geometry::{MonitorPose, Point3, UavId, wrap_angle};
 pub use validate::{Validate, ValidationError};
 
+#[cfg(feature = "config")]
+pub mod config;
 #[cfg(feature = "net")]
 pub mod net;

@@ -80,6 +80,29 @@ impl NetConfig {
         Ok(())
     }
 
+    /// A process of the run: a client of the run's router (`[zenoh]` of the run's file).
+    #[cfg(feature = "config")]
+    pub fn client_of(z: &crate::config::ZenohSection) -> Self {
+        Self {
+            mode: Mode::Client,
+            listen: Vec::new(),
+            connect: vec![z.router.clone()],
+            lease_ms: z.lease_ms,
+            zenoh_config: z.config.clone(),
+        }
+    }
+
+    /// The run's router, listening where the clients connect.
+    #[cfg(feature = "config")]
+    pub fn router_of(z: &crate::config::ZenohSection) -> Self {
+        Self { mode: Mode::Router, listen: vec![z.router.clone()], connect: Vec::new(), ..Self::client_of(z) }
+    }
+
+    /// Opens a session.
+    pub async fn open(&self) -> Result<zenoh::Session, NetError> {
+        zenoh::open(self.zenoh()?).await.map_err(|e| NetError::Zenoh(e.to_string()))
+    }
+
     /// The Zenoh configuration for this process.
     pub fn zenoh(&self) -> Result<zenoh::Config, NetError> {
         self.validate()?;

@@ -9,7 +9,7 @@ use thiserror::Error;
 
 /// The camera's fixed parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct CameraSpec {
     pub width: u32,
     pub height: u32,

@@ -10,6 +10,7 @@ pub mod camera;
 pub mod city;
 pub mod dataset;
 pub mod dynamics;
+pub mod font;
 pub mod image_io;
 pub mod map;
 pub mod objects;

@@ -80,6 +80,18 @@ enum Command {
         #[arg(long)]
         summary: Option<PathBuf>,
     },
+    /// Serve the world for a swarm run described by the run's TOML file ([run], [zenoh], [timeouts], [camera]),
+    /// as a client of the run's router; stops after [run] steps, on Ctrl-C or SIGTERM.
+    Run {
+        #[arg(long)]
+        config: PathBuf,
+        /// Router endpoint, overriding [zenoh] router.
+        #[arg(long)]
+        router: Option<String>,
+        /// Also write the summary JSON here.
+        #[arg(long)]
+        summary: Option<PathBuf>,
+    },
     /// Write N frames with YOLO labels (images/, labels/, depth/, classes.txt) into DIR, from poses sampled in
     /// the three areas as the swarm would fly them, traffic moving between frames.
     Dataset {
@@ -189,6 +201,7 @@ fn main() -> ExitCode {
             net,
             summary,
         ),
+        Command::Run { config, router, summary } => run_command(&config, router, summary),
         Command::Dataset { seed, frames, image, out } => dataset(seed, frames, image.spec(), &out),
     };
     match result {
@@ -238,7 +251,14 @@ fn serve_command(
     let summary = runtime.block_on(async {
         let session = zenoh::open(zenoh_config).await.map_err(|e| format!("cannot open the Zenoh session: {e}"))?;
         let stop = async {
-            let _ = tokio::signal::ctrl_c().await;
+            let Ok(mut term) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) else {
+                let _ = tokio::signal::ctrl_c().await;
+                return;
+            };
+            tokio::select! {
+                _ = tokio::signal::ctrl_c() => {}
+                _ = term.recv() => {}
+            }
         };
         let summary = serve(&session, config, stop).await.map_err(|e| format!("zenoh: {e}"))?;
         let _ = session.close().await;
@@ -250,6 +270,47 @@ fn serve_command(
         std::fs::write(&path, &json).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     }
     Ok(())
+}
+
+/// The sim-server's view of the run's file.
+#[derive(Debug, Default, serde::Deserialize)]
+#[serde(default)]
+struct SimFile {
+    #[serde(flatten)]
+    common: convcao_proto::config::Common,
+    camera: CameraSpec,
+}
+
+fn run_command(path: &std::path::Path, router: Option<String>, summary: Option<PathBuf>) -> Result<(), String> {
+    let mut file: SimFile = convcao_proto::config::load(path).map_err(|e| e.to_string())?;
+    if let Some(r) = router {
+        file.common.zenoh.router = r;
+    }
+    file.common.validate().map_err(|e| e.to_string())?;
+    let spec = file.camera;
+    spec.validate().map_err(|e| e.to_string())?;
+    let (run, t) = (&file.common.run, file.common.timeouts);
+    let net = NetConfig::client_of(&file.common.zenoh);
+    let net = NetArgs {
+        mode: "client".into(),
+        listen: net.listen,
+        connect: net.connect,
+        lease_ms: net.lease_ms,
+        zenoh_config: net.zenoh_config,
+    };
+    serve_command(
+        run.name.clone(),
+        run.seed,
+        run.area,
+        spec,
+        t.commands_ms,
+        run.uavs as usize,
+        t.start_ms,
+        Some(run.steps),
+        false,
+        net,
+        summary,
+    )
 }
 
 fn dataset(seed: u64, frames: u32, spec: CameraSpec, out: &std::path::Path) -> Result<(), String> {

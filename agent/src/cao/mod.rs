@@ -32,7 +32,7 @@ use thiserror::Error;
 
 /// Hyper-parameters of Algorithm 2.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct CaoParams {
     /// T: samples in the estimator's window.
     pub window: usize,

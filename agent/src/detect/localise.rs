@@ -14,7 +14,7 @@ use convcao_proto::{ClassId, Point3, camera};
 
 /// Parameters of the localisation.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct LocaliseConfig {
     /// Fraction of the box kept on each side of its centre (0.25: the central half).
     pub inner: f32,

@@ -1,0 +1,164 @@
+//! `agent eval-detector`: the detector against simulator ground truth on world seeds of the user's choice.
+
+use crate::DetectorArgs;
+use clap::Args;
+use convcao_agent::detect::eval::{self, EvalConfig, FrameResult, TruthBox};
+use convcao_agent::detect::localise::{LocaliseConfig, localise};
+use convcao_agent::detect::{Detector, OnnxDetector};
+use convcao_agent::picture;
+use convcao_proto::UavId;
+use convcao_sim::camera::CameraSpec;
+use convcao_sim::dataset::{LabelRule, sample_pose};
+use convcao_sim::truth;
+use convcao_sim::world::World;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// World seeds (each a different city) to evaluate on, comma-separated; keep them apart from the training
+    /// seeds in the model card
+    #[arg(long, value_delimiter = ',', required = true)]
+    seeds: Vec<u64>,
+    /// Frames per seed
+    #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    frames: u32,
+    /// Output directory for eval.json and the pictures
+    #[arg(long)]
+    out: PathBuf,
+    /// Image width, pixels
+    #[arg(long, default_value_t = 320, value_parser = clap::value_parser!(u32).range(16..=1024))]
+    width: u32,
+    /// Image height, pixels
+    #[arg(long, default_value_t = 240, value_parser = clap::value_parser!(u32).range(16..=1024))]
+    height: u32,
+    /// Lowest confidence kept for the precision-recall curve
+    #[arg(long, default_value_t = 0.05)]
+    min_confidence: f32,
+    /// Confidence at which precision and recall are reported (the agent's operating point)
+    #[arg(long, default_value_t = 0.3)]
+    operating_threshold: f32,
+    /// Frames drawn with their detections into DIR/detections-NN.png
+    #[arg(long, default_value_t = 6)]
+    pictures: u32,
+    #[command(flatten)]
+    detector: DetectorArgs,
+}
+
+pub fn run(args: &EvalArgs) -> Result<(), String> {
+    if !(args.min_confidence > 0.0 && args.min_confidence <= args.operating_threshold && args.operating_threshold < 1.0)
+    {
+        return Err("need 0 < --min-confidence <= --operating-threshold < 1".into());
+    }
+    let config = args.detector.config(args.min_confidence);
+    let mut detector = OnnxDetector::load(&config).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let spec = CameraSpec { width: args.width, height: args.height, ..Default::default() };
+    spec.validate().map_err(|e| e.to_string())?;
+    let rule = LabelRule::default();
+    let (total, start) = (args.seeds.len() as u32 * args.frames, Instant::now());
+    let (mut frames, mut infer_s, mut drawn) = (Vec::new(), 0.0, 0);
+    for &seed in &args.seeds {
+        let mut world = World::new(seed, spec);
+        // A stream of its own, so evaluation poses never coincide with the dataset's for the same seed.
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xE7A1_0000);
+        for _ in 0..args.frames {
+            world.advance();
+            let area = world.city.areas[rng.random_range(0..world.city.areas.len())].clone();
+            let pose = sample_pose(&mut rng, &area);
+            world.despawn(UavId(0));
+            world.spawn(UavId(0), rng.random_range(0..8), pose);
+            let camera = world.camera_of(&world.uavs[&UavId(0)]);
+            let objects = world.traffic.objects();
+            let frame = world.render(&camera, &objects);
+            let t = Instant::now();
+            let boxes = detector.detect(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
+            infer_s += t.elapsed().as_secs_f64();
+            let pose3 = camera.pose();
+            let detections = boxes
+                .iter()
+                .map(|b| {
+                    let located =
+                        localise(std::slice::from_ref(b), &frame.depth, &camera.k, &pose3, &LocaliseConfig::default());
+                    (*b, located.first().map_or(f64::INFINITY, |d| d.point.distance(&camera.position)))
+                })
+                .collect();
+            let truth = truth::in_view(&camera, &frame, &objects)
+                .iter()
+                .map(|o| TruthBox {
+                    class: o.class_id,
+                    bbox: o.bbox.map(|v| v as f32),
+                    range_m: o.range_m,
+                    visible_fraction: o.visible_fraction,
+                    depression_deg: ((camera.position.z - o.position[2]) / o.range_m)
+                        .clamp(-1.0, 1.0)
+                        .asin()
+                        .to_degrees(),
+                    counted: o.visible_fraction >= rule.min_visible_fraction && o.visible_px >= rule.min_visible_px,
+                })
+                .collect();
+            if drawn < args.pictures && !boxes.is_empty() {
+                let path = args.out.join(format!("detections-{drawn:02}.png"));
+                let shown: Vec<_> =
+                    boxes.iter().filter(|b| b.confidence >= args.operating_threshold).copied().collect();
+                picture::draw(&frame.rgb, frame.width, frame.height, &shown, 2)
+                    .save_png(&path)
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
+                drawn += 1;
+            }
+            frames.push(FrameResult { detections, truth });
+            let done = frames.len() as u32;
+            if done.is_multiple_of(10) || done == total {
+                let rate = done as f64 / start.elapsed().as_secs_f64();
+                eprint!("\r[{:<30}] {done}/{total} frames, {rate:.1}/s ", "#".repeat((30 * done / total) as usize));
+                let _ = std::io::stderr().flush();
+            }
+        }
+    }
+    eprintln!();
+    let cfg = EvalConfig { operating_threshold: args.operating_threshold, ..Default::default() };
+    let report = eval::evaluate(&frames, &cfg);
+    let meta = serde_json::json!({
+        "model": config.model.display().to_string(),
+        "seeds": args.seeds,
+        "frames_per_seed": args.frames,
+        "image": {"width": args.width, "height": args.height},
+        "min_confidence": args.min_confidence,
+        "mean_inference_ms": 1000.0 * infer_s / frames.len().max(1) as f64,
+        "threads": args.detector.threads,
+    });
+    let mut json = serde_json::to_value(&report).map_err(|e| e.to_string())?;
+    json["evaluation"] = meta;
+    let path = args.out.join("eval.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&json).unwrap() + "\n")
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    print_table(&report);
+    println!("wrote {}", path.display());
+    Ok(())
+}
+
+fn print_table(report: &eval::Report) {
+    println!(
+        "{:<8} {:<8} {:>6} {:>6} {:>6} {:>6} {:>6} {:>9}",
+        "class", "band", "mAP50", "prec", "recall", "truth", "dets", "mean conf"
+    );
+    for (name, c) in &report.classes {
+        let rows = [("all".to_string(), &c.overall), (format!("0-{}m", report.near_m), &c.within_near)]
+            .into_iter()
+            .chain(c.bands.iter().map(|(b, q)| (b.clone(), q)));
+        for (band, q) in rows {
+            println!(
+                "{name:<8} {band:<8} {:>6.3} {:>6.3} {:>6.3} {:>6} {:>6} {:>9.3}",
+                q.map50, q.precision, q.recall, q.truth, q.detections, q.mean_true_confidence
+            );
+        }
+    }
+    println!("calibration (confidence bin: mean confidence → precision, detections):");
+    for b in &report.calibration {
+        println!("  {:.1}-{:.1}: {:.3} → {:.3} ({})", b.from, b.to, b.mean_confidence, b.precision, b.detections);
+    }
+    println!("expected calibration error {:.3}", report.expected_calibration_error);
+}

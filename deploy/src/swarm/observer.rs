@@ -1,0 +1,77 @@
+//! The launcher's own Zenoh session: the run's router (every process connects to it), which also watches the
+//! coordinator's Δ messages for progress and keeps each UAV's latest frame for the final pictures.
+
+use convcao_proto::config::ZenohSection;
+use convcao_proto::keys::Keys;
+use convcao_proto::messages::{SensorFrame, StepContributions};
+use convcao_proto::net::NetConfig;
+use convcao_proto::{UavId, decode};
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tokio::sync::mpsc;
+
+/// A step as the coordinator published it.
+#[derive(Debug, Clone)]
+pub struct StepSeen {
+    pub step: u64,
+    pub j: f64,
+    pub uavs: Vec<UavId>,
+    pub at: Instant,
+}
+
+pub struct Observer {
+    pub session: zenoh::Session,
+    steps: mpsc::UnboundedReceiver<StepSeen>,
+    frames: Arc<Mutex<BTreeMap<UavId, SensorFrame>>>,
+    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+}
+
+impl Observer {
+    /// Opens the router on `[zenoh] router` (`as_router`), or joins an existing one as a client.
+    pub async fn open(z: &ZenohSection, keys: &Keys, as_router: bool, keep_frames: bool) -> Result<Self, String> {
+        let net = if as_router { NetConfig::router_of(z) } else { NetConfig::client_of(z) };
+        let session = net.open().await.map_err(|e| format!("cannot open the run's router on {}: {e}", z.router))?;
+        let (tx, steps) = mpsc::unbounded_channel();
+        let mut subscribers = Vec::new();
+        subscribers.push(
+            session
+                .declare_subscriber(keys.contributions())
+                .callback(move |s| {
+                    // Untrusted like any message: what does not decode is not progress.
+                    if let Ok(c) = decode::<StepContributions>(&s.payload().to_bytes()) {
+                        let uavs = c.contributions.iter().map(|c| c.uav).collect();
+                        let _ = tx.send(StepSeen { step: c.step, j: c.score, uavs, at: Instant::now() });
+                    }
+                })
+                .await
+                .map_err(|e| e.to_string())?,
+        );
+        let frames: Arc<Mutex<BTreeMap<UavId, SensorFrame>>> = Arc::default();
+        if keep_frames {
+            let store = frames.clone();
+            subscribers.push(
+                session
+                    .declare_subscriber(keys.frames_all())
+                    .callback(move |s| {
+                        if let Ok(f) = decode::<SensorFrame>(&s.payload().to_bytes()) {
+                            store.lock().expect("frame store").insert(f.uav, f);
+                        }
+                    })
+                    .await
+                    .map_err(|e| e.to_string())?,
+            );
+        }
+        Ok(Self { session, steps, frames, _subscribers: subscribers })
+    }
+
+    /// The next step published, waiting at most `timeout`.
+    pub async fn next_step(&mut self, timeout: Duration) -> Option<StepSeen> {
+        tokio::time::timeout(timeout, self.steps.recv()).await.ok().flatten()
+    }
+
+    /// Each UAV's latest frame.
+    pub fn last_frames(&self) -> BTreeMap<UavId, SensorFrame> {
+        self.frames.lock().expect("frame store").clone()
+    }
+}

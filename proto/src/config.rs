@@ -1,0 +1,179 @@
+//! The sections of the run's TOML file that every process reads: `[run]`, `[zenoh]` and `[timeouts]`. Each
+//! process adds its own sections (the agent `[algorithm]`, `[constraints]`, `[detector]`; the sim-server
+//! `[camera]`) and ignores the others'; the launcher checks the whole file. Unknown fields inside a section
+//! are refused, and every error names the file and the field.
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunSection {
+    /// Names the run's key space `convcao/<name>/…`.
+    pub name: String,
+    /// Seeds the world and every agent's random choices.
+    pub seed: u64,
+    pub steps: u64,
+    pub uavs: u32,
+    /// Operational area 1, 2 or 3 (the paper's Fig. 3).
+    pub area: u8,
+}
+
+impl Default for RunSection {
+    fn default() -> Self {
+        Self { name: "swarm".into(), seed: 0, steps: 200, uavs: 4, area: 1 }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ZenohSection {
+    /// The router every process connects to (the launcher runs it, or `zenohd` on another host).
+    pub router: String,
+    /// Link lease, milliseconds: a killed process is noticed within about this long.
+    pub lease_ms: u64,
+    /// A Zenoh configuration file for anything else; `router` and `lease_ms` override it.
+    pub config: Option<PathBuf>,
+}
+
+impl Default for ZenohSection {
+    fn default() -> Self {
+        Self { router: "tcp/127.0.0.1:7447".into(), lease_ms: 1000, config: None }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimeoutSection {
+    /// The sim-server and the coordinator wait this long for the whole swarm before step 0.
+    pub start_ms: u64,
+    /// The coordinator waits this long for the live members' detections of a step.
+    pub detections_ms: u64,
+    /// An agent waits this long for its Δ before it holds its position for the step.
+    pub delta_ms: u64,
+    /// The sim-server waits this long for the live UAVs' commands before it advances anyway.
+    pub commands_ms: u64,
+}
+
+impl Default for TimeoutSection {
+    fn default() -> Self {
+        Self { start_ms: 60_000, detections_ms: 1500, delta_ms: 2500, commands_ms: 4000 }
+    }
+}
+
+/// The shared sections; a process's own file type embeds these.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Common {
+    pub run: RunSection,
+    pub zenoh: ZenohSection,
+    pub timeouts: TimeoutSection,
+}
+
+#[derive(Debug, Error)]
+pub enum ConfigError {
+    #[error("{path}: {reason}")]
+    Read { path: PathBuf, reason: String },
+    #[error("{path}: {reason}")]
+    Parse { path: PathBuf, reason: String },
+    #[error("{field}: {reason}")]
+    Field { field: String, reason: String },
+}
+
+/// Refuses with the field's name.
+pub fn field_error(field: &str, reason: impl Into<String>) -> ConfigError {
+    ConfigError::Field { field: field.into(), reason: reason.into() }
+}
+
+/// Reads a TOML file into `T` (a process's view of the file).
+pub fn load<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ConfigError::Read { path: path.to_path_buf(), reason: e.to_string() })?;
+    parse(&text).map_err(|reason| ConfigError::Parse { path: path.to_path_buf(), reason })
+}
+
+/// Parses TOML text; the error carries toml's message, which names the key and the line.
+pub fn parse<T: DeserializeOwned>(text: &str) -> Result<T, String> {
+    toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())
+}
+
+impl Common {
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let r = &self.run;
+        if r.name.is_empty()
+            || r.name.len() > 64
+            || !r.name.chars().all(|c| c.is_ascii_alphanumeric() || "_-".contains(c))
+        {
+            return Err(field_error("run.name", format!("{:?} must be 1-64 characters of A-Z a-z 0-9 _ -", r.name)));
+        }
+        if !(1..=3).contains(&r.area) {
+            return Err(field_error("run.area", format!("{} is not an operational area (1, 2 or 3)", r.area)));
+        }
+        if !(1..=256).contains(&r.uavs) {
+            return Err(field_error("run.uavs", format!("{} is outside 1..=256", r.uavs)));
+        }
+        if !(1..=1_000_000).contains(&r.steps) {
+            return Err(field_error("run.steps", format!("{} is outside 1..=1000000", r.steps)));
+        }
+        if !(100..=60_000).contains(&self.zenoh.lease_ms) {
+            return Err(field_error("zenoh.lease_ms", format!("{} is outside 100..=60000", self.zenoh.lease_ms)));
+        }
+        if !self.zenoh.router.contains('/') {
+            return Err(field_error(
+                "zenoh.router",
+                format!("{:?} is not an endpoint like tcp/10.0.0.1:7447", self.zenoh.router),
+            ));
+        }
+        let t = &self.timeouts;
+        for (field, v) in [
+            ("timeouts.start_ms", t.start_ms),
+            ("timeouts.detections_ms", t.detections_ms),
+            ("timeouts.delta_ms", t.delta_ms),
+            ("timeouts.commands_ms", t.commands_ms),
+        ] {
+            if !(10..=600_000).contains(&v) {
+                return Err(field_error(field, format!("{v} is outside 10..=600000")));
+            }
+        }
+        if !(t.detections_ms < t.delta_ms && t.delta_ms < t.commands_ms) {
+            return Err(field_error(
+                "timeouts",
+                format!(
+                    "need detections_ms < delta_ms < commands_ms (each waits on the one before), got {} / {} / {}",
+                    t.detections_ms, t.delta_ms, t.commands_ms
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_fill_missing_sections_and_fields() {
+        let c: Common = parse("[run]\nuavs = 8\n").unwrap();
+        assert_eq!(c.run.uavs, 8);
+        assert_eq!(c.run.area, 1);
+        assert_eq!(c.zenoh, ZenohSection::default());
+        c.validate().unwrap();
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        let e = parse::<Common>("[run]\nuavz = 8\n").unwrap_err();
+        assert!(e.contains("uavz"), "{e}");
+        let e = parse::<Common>("[run]\nsteps = \"many\"\n").unwrap_err();
+        assert!(e.contains("steps"), "{e}");
+        let c: Common = parse("[run]\narea = 4\n").unwrap();
+        assert!(c.validate().unwrap_err().to_string().starts_with("run.area"));
+        let c: Common = parse("[timeouts]\ndelta_ms = 100\n").unwrap();
+        assert!(c.validate().unwrap_err().to_string().contains("detections_ms < delta_ms"));
+        let c: Common = parse("[run]\nname = \"a/b\"\n").unwrap();
+        assert!(c.validate().unwrap_err().to_string().starts_with("run.name"));
+    }
+}

@@ -8,7 +8,7 @@ COCO YOLOv8 model. No ground truth reaches the graph: it sees only the RGB image
 
     python train.py --data DIR [DIR ...] --out ../models/simdet-v1.onnx --epochs 12 --seed 0
 
-See agent/training/README.md for the exact commands that produced the committed model.
+agent/models/MODEL_CARD.md gives the exact commands that produced the committed model.
 """
 
 import argparse

@@ -55,7 +55,10 @@ impl Processes {
     }
 
     fn spawn(&mut self, name: &str, program: &Path, args: &[String]) -> std::io::Result<()> {
-        let log = std::fs::OpenOptions::new().create(true).append(true).open(self.dir.join("logs").join(format!("{name}.log")))?;
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(self.dir.join("logs").join(format!("{name}.log")))?;
         let child = Command::new(program)
             .args(args)
             .stdin(Stdio::null())
@@ -85,7 +88,15 @@ impl Processes {
 
     pub fn start_agent(&mut self, id: u32) -> std::io::Result<()> {
         let log = self.dir.join("agents").join(format!("agent-{id}.jsonl")).display().to_string();
-        let args = vec!["run".into(), "--id".into(), id.to_string(), "--config".into(), self.config_arg(), "--log".into(), log];
+        let args = vec![
+            "run".into(),
+            "--id".into(),
+            id.to_string(),
+            "--config".into(),
+            self.config_arg(),
+            "--log".into(),
+            log,
+        ];
         self.spawn(&format!("agent-{id}"), &self.bins.agent.clone(), &args)
     }
 
@@ -117,7 +128,10 @@ impl Processes {
 
     pub fn running(&mut self) -> Vec<String> {
         let names: Vec<String> = self.children.keys().cloned().collect();
-        names.into_iter().filter(|n| self.children.get_mut(n).is_some_and(|c| c.try_wait().ok().flatten().is_none())).collect()
+        names
+            .into_iter()
+            .filter(|n| self.children.get_mut(n).is_some_and(|c| c.try_wait().ok().flatten().is_none()))
+            .collect()
     }
 
     /// Waits up to `timeout` for every process to end by itself; returns those still running.

@@ -1,0 +1,157 @@
+//! `swarm run`: the whole swarm as separate OS processes on this host — the launcher's router, the
+//! sim-server, the coordinator and one agent per UAV — with a progress bar, a clean stop at the end or on
+//! Ctrl-C, and the run directory filled with the logs, `summary.json` and the pictures.
+
+use crate::swarm::config::SwarmFile;
+use crate::swarm::observer::Observer;
+use crate::swarm::pictures;
+use crate::swarm::process::{Binaries, Processes};
+use crate::swarm::summary::{Summary, summarise};
+use convcao_agent::detect::{Detector, OnnxDetector};
+use convcao_coordinator::runlog::{RunLog, StepRecord};
+use convcao_proto::keys::{Keys, RunName};
+use convcao_proto::{MonitorPose, UavId};
+use convcao_sim::city::{City, operational_areas};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+pub struct LaunchOptions {
+    pub file: SwarmFile,
+    pub out: PathBuf,
+    pub bins: Binaries,
+    pub progress: bool,
+}
+
+/// Runs the swarm to its last step; returns its summary (also written to `out/summary.json`).
+pub async fn launch(opts: LaunchOptions) -> Result<Summary, String> {
+    let LaunchOptions { file, out, bins, progress } = opts;
+    file.validate().map_err(|e| e.to_string())?;
+    if out.join("run.jsonl").exists() {
+        return Err(format!("{} already holds a run (run.jsonl): choose another --out, or remove it", out.display()));
+    }
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let config_path = out.join("swarm.toml");
+    std::fs::write(&config_path, file.to_toml()).map_err(|e| format!("{}: {e}", config_path.display()))?;
+    let keys = Keys::new(&RunName::new(&file.run.name).map_err(|e| e.to_string())?);
+    let mut observer = Observer::open(&file.zenoh, &keys, true, true).await?;
+    let mut procs = Processes::new(bins, &out, &config_path).map_err(|e| e.to_string())?;
+    let start = |r: std::io::Result<()>, what: &str| r.map_err(|e| format!("cannot start {what}: {e}"));
+    start(procs.start_sim(), "the sim-server")?;
+    start(procs.start_coordinator(), "the coordinator")?;
+    for id in 0..file.run.uavs {
+        start(procs.start_agent(id), &format!("agent {id}"))?;
+    }
+
+    let steps = file.run.steps;
+    let bar = if progress { ProgressBar::new(steps) } else { ProgressBar::hidden() };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] [{bar:40}] {pos}/{len} steps  {msg}")
+            .expect("template")
+            .progress_chars("=> "),
+    );
+    bar.set_message("starting the swarm (sim-server, coordinator, agents)");
+    let (mut first, mut last): (Option<Instant>, Option<Instant>) = (None, None);
+    let mut last_progress = Instant::now();
+    let stall = Duration::from_millis(file.timeouts.start_ms + 30_000);
+    let ctrl_c = tokio::signal::ctrl_c();
+    tokio::pin!(ctrl_c);
+    let outcome: Result<(), String> = loop {
+        tokio::select! {
+            _ = &mut ctrl_c => break Err("interrupted (Ctrl-C): the swarm was stopped".into()),
+            seen = observer.next_step(Duration::from_millis(250)) => {
+                if let Some(s) = seen {
+                    first.get_or_insert(s.at);
+                    last = Some(s.at);
+                    last_progress = Instant::now();
+                    bar.set_position(s.step + 1);
+                    bar.set_message(format!("J = {:.2}  ({} UAVs)", s.j, s.uavs.len()));
+                    if s.step + 1 >= steps {
+                        break Ok(());
+                    }
+                }
+            }
+        }
+        let ended = ["sim-server", "coordinator"].into_iter().find_map(|n| procs.exited(n).map(|s| (n, s)));
+        if let Some((name, status)) = ended {
+            break Err(ended_early(status.success(), name, &out.join("logs").join(format!("{name}.log"))));
+        }
+        if last_progress.elapsed() > stall {
+            break Err(format!(
+                "no step in {} s; still running: {:?}; see the logs in {}",
+                stall.as_secs(),
+                procs.running(),
+                out.join("logs").display()
+            ));
+        }
+    };
+    bar.finish_and_clear();
+    // The processes end by themselves after the last step; give them a moment, then stop the rest.
+    if outcome.is_ok() {
+        procs.wait_all(Duration::from_secs(10));
+    }
+    procs.stop_all(Duration::from_secs(3));
+    let frames = observer.last_frames();
+    let _ = observer.session.close().await;
+    outcome?;
+
+    let (_, records) = RunLog::open(&out.join("run.jsonl")).map_err(|e| e.to_string())?;
+    let steps_per_s = match (first, last) {
+        (Some(a), Some(b)) if records.len() > 1 && b > a => (records.len() - 1) as f64 / (b - a).as_secs_f64(),
+        _ => 0.0,
+    };
+    let summary = summarise(&records, &out.join("agents"), &file.run, steps_per_s);
+    let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
+    std::fs::write(out.join("summary.json"), json + "\n").map_err(|e| e.to_string())?;
+    draw_pictures(&file, &out, &records, &frames)?;
+    Ok(summary)
+}
+
+/// A process the run cannot go on without ended before the last step.
+fn ended_early(success: bool, name: &str, log: &Path) -> String {
+    let how = if success { "ended early" } else { "failed" };
+    let tail: String = std::fs::read_to_string(log)
+        .map(|t| t.lines().rev().take(5).collect::<Vec<_>>().into_iter().rev().collect::<Vec<_>>().join("\n"))
+        .unwrap_or_default();
+    format!("the {name} {how} before the last step; the end of {}:\n{tail}", log.display())
+}
+
+fn draw_pictures(
+    file: &SwarmFile,
+    out: &Path,
+    records: &[StepRecord],
+    frames: &BTreeMap<UavId, convcao_proto::messages::SensorFrame>,
+) -> Result<(), String> {
+    let save = |c: convcao_sim::image_io::Canvas, name: &str| {
+        let path = out.join(name);
+        c.save_png(&path).map_err(|e| format!("{}: {e}", path.display()))
+    };
+    save(pictures::j_chart(records), "j.png")?;
+    let mut tracks: BTreeMap<UavId, Vec<MonitorPose>> = BTreeMap::new();
+    for r in records {
+        for u in &r.uavs {
+            tracks.entry(u.uav).or_default().push(u.pose);
+        }
+    }
+    let finals = frames
+        .iter()
+        .map(|(uav, f)| {
+            let pose = MonitorPose::new(f.camera.position.x, f.camera.position.y, f.camera.yaw);
+            (*uav, pictures::camera_at(file.camera, pose, f.camera.position.z))
+        })
+        .collect();
+    let area_index = file.run.area as usize - 1;
+    let city = City::generate(file.run.seed);
+    let area = &operational_areas()[area_index];
+    save(pictures::trajectories(&city, area, area_index, &tracks, &finals), "trajectories.png")?;
+    // Each UAV's last view with what its detector sees in it, as the agents ran it.
+    std::fs::create_dir_all(out.join("views")).map_err(|e| e.to_string())?;
+    let mut detector = OnnxDetector::load(&file.detector).map_err(|e| e.to_string())?;
+    for (uav, f) in frames {
+        let boxes = detector.detect(&f.rgb, f.intrinsics.width, f.intrinsics.height).map_err(|e| e.to_string())?;
+        let picture = convcao_agent::picture::draw(&f.rgb, f.intrinsics.width, f.intrinsics.height, &boxes, 2);
+        save(picture, &format!("views/uav-{}.png", uav.0))?;
+    }
+    Ok(())
+}

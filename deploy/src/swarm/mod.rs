@@ -1,0 +1,10 @@
+//! The distributed swarm's launcher: the run's file ([`config`]), its processes ([`process`]), the router
+//! that watches it ([`observer`]), and what it leaves behind ([`summary`], [`pictures`]); [`launch`] puts them
+//! together for `swarm run`. The end-to-end tests drive the same pieces.
+
+pub mod config;
+pub mod launch;
+pub mod observer;
+pub mod pictures;
+pub mod process;
+pub mod summary;

@@ -1,0 +1,128 @@
+//! `summary.json`: the run in a few numbers, from the coordinator's run log and the agents' logs.
+
+use convcao_coordinator::runlog::StepRecord;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Summary {
+    /// Mean J over the last 50 steps (all of them when fewer).
+    pub final_j: f64,
+    /// Mean J over the first 5 steps.
+    pub initial_j: f64,
+    pub steps: usize,
+    pub uavs: u32,
+    pub area: u8,
+    pub seed: u64,
+    /// Scored steps per second of wall time, from the first step's Δ to the last's.
+    pub steps_per_s: f64,
+    /// Per step, from the last member's detections being published to its Δ arriving (the coordination
+    /// overhead: transport both ways and Algorithm 1), milliseconds.
+    pub coordination_overhead_ms: Percentiles,
+    /// One detection (inference, decode, NMS, localisation), milliseconds.
+    pub detect_ms: Percentiles,
+    /// Steps where some member's detections missed the timeout.
+    pub steps_with_missing: usize,
+    /// Steps at which the membership changed.
+    pub membership_changes: Vec<u64>,
+    /// Refused messages at the coordinator by reason, and at the agents summed.
+    pub rejected_by_coordinator: BTreeMap<String, u64>,
+    pub rejected_by_agents: BTreeMap<String, u64>,
+}
+
+#[derive(Debug, Clone, Default, Serialize, PartialEq)]
+pub struct Percentiles {
+    pub median: f64,
+    pub p90: f64,
+    pub samples: usize,
+}
+
+impl Percentiles {
+    pub fn of(mut v: Vec<f64>) -> Self {
+        v.retain(|x| x.is_finite());
+        if v.is_empty() {
+            return Self::default();
+        }
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+        Self { median: at(0.5), p90: at(0.9), samples: v.len() }
+    }
+}
+
+fn mean(v: &[f64]) -> f64 {
+    if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 }
+}
+
+/// The agents' per-step lines (`agents/agent-N.jsonl`), as loose JSON: step → (latency, detect time) per agent,
+/// and each agent's last counters of refused messages.
+pub fn read_agent_logs(dir: &Path) -> (BTreeMap<u64, Vec<(f64, f64)>>, BTreeMap<String, u64>) {
+    let mut by_step: BTreeMap<u64, Vec<(f64, f64)>> = BTreeMap::new();
+    let mut rejected = BTreeMap::new();
+    let Ok(entries) = std::fs::read_dir(dir) else { return (by_step, rejected) };
+    for entry in entries.flatten() {
+        let Ok(text) = std::fs::read_to_string(entry.path()) else { continue };
+        let mut last_rejected: Option<serde_json::Value> = None;
+        for line in text.lines() {
+            let Ok(v) = serde_json::from_str::<serde_json::Value>(line) else { continue };
+            let (Some(step), Some(detect)) = (v["step"].as_u64(), v["detect_ms"].as_f64()) else { continue };
+            let latency = v["delta_latency_ms"].as_f64().unwrap_or(f64::NAN);
+            by_step.entry(step).or_default().push((latency, detect));
+            last_rejected = Some(v["rejected"].clone());
+        }
+        if let Some(serde_json::Value::Object(m)) = last_rejected {
+            for (k, n) in m {
+                *rejected.entry(k).or_default() += n.as_u64().unwrap_or(0);
+            }
+        }
+    }
+    (by_step, rejected)
+}
+
+pub fn summarise(
+    records: &[StepRecord],
+    agents_dir: &Path,
+    run: &convcao_proto::config::RunSection,
+    steps_per_s: f64,
+) -> Summary {
+    let j: Vec<f64> = records.iter().map(|r| r.j).collect();
+    let (by_step, rejected_by_agents) = read_agent_logs(agents_dir);
+    // The member that reported last waited only for the coordination itself: the step's smallest latency.
+    let overhead: Vec<f64> = by_step
+        .values()
+        .filter_map(|v| v.iter().map(|(l, _)| *l).filter(|l| l.is_finite()).min_by(f64::total_cmp))
+        .collect();
+    let detect: Vec<f64> = by_step.values().flatten().map(|(_, d)| *d).collect();
+    Summary {
+        final_j: mean(&j[j.len().saturating_sub(50)..]),
+        initial_j: mean(&j[..j.len().min(5)]),
+        steps: records.len(),
+        uavs: run.uavs,
+        area: run.area,
+        seed: run.seed,
+        steps_per_s,
+        coordination_overhead_ms: Percentiles::of(overhead),
+        detect_ms: Percentiles::of(detect),
+        steps_with_missing: records.iter().filter(|r| !r.missing.is_empty()).count(),
+        membership_changes: records
+            .iter()
+            .skip(1)
+            .filter(|r| !r.joined.is_empty() || !r.left.is_empty())
+            .map(|r| r.step)
+            .collect(),
+        rejected_by_coordinator: records.last().map(|r| r.rejected.clone()).unwrap_or_default(),
+        rejected_by_agents,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_of_a_small_sample() {
+        let p = Percentiles::of(vec![5.0, 1.0, f64::NAN, 3.0, 2.0, 4.0]);
+        assert_eq!((p.median, p.p90, p.samples), (3.0, 5.0, 5));
+        assert_eq!(Percentiles::of(vec![]), Percentiles::default());
+    }
+}

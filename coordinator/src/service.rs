@@ -281,7 +281,7 @@ async fn score_step(
         score: scored.report.j,
         contributions: record.uavs.iter().map(|u| Contribution { uav: u.uav, pose: u.pose, delta: u.delta }).collect(),
     };
-    session.put(state.keys.contributions(), encode(&message)).await?;
+    convcao_proto::net::publish(session, state.keys.contributions(), encode(&message)).await?;
     state.members = members;
     state.previous = reports;
     state.next_step = step + 1;

@@ -125,6 +125,13 @@ impl NetConfig {
     }
 }
 
+/// Publishes one message of the lockstep. Zenoh drops data under congestion by default; a dropped frame, report
+/// or command stalls a whole step until its timeout, so these block instead (they are few and bounded: one per
+/// process and step), and express-send to skip batching delays.
+pub async fn publish(session: &zenoh::Session, key: String, payload: Vec<u8>) -> Result<(), zenoh::Error> {
+    session.put(key, payload).congestion_control(zenoh::qos::CongestionControl::Block).express(true).await
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

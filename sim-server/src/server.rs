@@ -313,7 +313,7 @@ impl Server {
                 velocity: uav.velocity,
                 collided: uav.collided,
             };
-            session.put(self.keys.state(id), encode(&state)).await?;
+            convcao_proto::net::publish(session, self.keys.state(id), encode(&state)).await?;
             if live.contains(&id) {
                 let camera = self.world.camera_of(uav);
                 let frame = self.world.render(&camera, &objects);
@@ -325,15 +325,15 @@ impl Server {
                     rgb: frame.rgb,
                     depth: frame.depth,
                 };
-                session.put(self.keys.frame(id), encode(&message)).await?;
+                convcao_proto::net::publish(session, self.keys.frame(id), encode(&message)).await?;
             }
         }
         if self.config.publish_truth {
             let truth = truth::in_areas(step, &objects, &self.world.city.areas);
-            session.put(self.keys.truth(), encode(&truth)).await?;
+            convcao_proto::net::publish(session, self.keys.truth(), encode(&truth)).await?;
         }
         // The tick last: whoever sees it can fetch everything of the step.
-        session.put(self.keys.tick(), encode(&tick)).await?;
+        convcao_proto::net::publish(session, self.keys.tick(), encode(&tick)).await?;
         Ok(())
     }
 }

@@ -1,3 +1,83 @@
-//! End-to-end tests of the swarm live in `tests/tests/`: they start the real `sim-server`, `coordinator` and
-//! `agent` processes over Zenoh on loopback. This library will hold their shared harness (ports, process
-//! handles, log readers) once those processes exist.
+//! The harness of the end-to-end tests: a run directory, the run's file, the router (the test process itself,
+//! as the launcher would be) and the real sim-server, coordinator and agent processes, each test on its own
+//! port and run name. The binaries are those cargo built beside the test executable.
+
+use convcao_coordinator::runlog::{RunLog, StepRecord};
+use convcao_deploy::swarm::config::SwarmFile;
+use convcao_deploy::swarm::observer::{Observer, StepSeen};
+use convcao_deploy::swarm::process::{Binaries, Processes};
+use convcao_proto::keys::{Keys, RunName};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+pub struct TestSwarm {
+    pub dir: PathBuf,
+    pub file: SwarmFile,
+    pub keys: Keys,
+    pub procs: Processes,
+    pub observer: Observer,
+}
+
+impl TestSwarm {
+    /// A fresh run directory, the run's file (defaults, then `tweak`), the router on `port`; no process yet.
+    pub async fn new(name: &str, port: u16, tweak: impl FnOnce(&mut SwarmFile)) -> Self {
+        let dir = std::env::temp_dir().join(format!("convcao-e2e-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut file = SwarmFile::default();
+        file.run.name = name.to_string();
+        file.zenoh.router = format!("tcp/127.0.0.1:{port}");
+        tweak(&mut file);
+        file.validate().expect("the test's run file is valid");
+        let config = dir.join("swarm.toml");
+        std::fs::write(&config, file.to_toml()).unwrap();
+        let keys = Keys::new(&RunName::new(name).unwrap());
+        let observer = Observer::open(&file.zenoh, &keys, true, false).await.expect("router");
+        let bins = Binaries::beside_current_exe().expect("the swarm's binaries (cargo test --workspace builds them)");
+        let procs = Processes::new(bins, &dir, &config).unwrap();
+        Self { dir, file, keys, procs, observer }
+    }
+
+    /// Starts the sim-server, the coordinator and agents `0..agents`.
+    pub fn start(&mut self, agents: u32) {
+        self.procs.start_sim().unwrap();
+        self.procs.start_coordinator().unwrap();
+        for id in 0..agents {
+            self.procs.start_agent(id).unwrap();
+        }
+    }
+
+    /// The next published step for which `until` holds, or a panic after `timeout` naming what was running.
+    pub async fn wait_for(&mut self, timeout: Duration, mut until: impl FnMut(&StepSeen) -> bool) -> StepSeen {
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline {
+            if let Some(s) = self.observer.next_step(Duration::from_millis(100)).await
+                && until(&s)
+            {
+                return s;
+            }
+        }
+        panic!("no such step within {timeout:?}; running: {:?}; logs in {}", self.procs.running(), self.dir.display());
+    }
+
+    /// Waits for the processes to end by themselves (the run's last step), up to `timeout`.
+    pub fn finish(&mut self, timeout: Duration) {
+        let left = self.procs.wait_all(timeout);
+        assert!(left.is_empty(), "still running after the run: {left:?}; logs in {}", self.dir.display());
+    }
+
+    pub fn records(&self) -> Vec<StepRecord> {
+        RunLog::open(&self.dir.join("run.jsonl")).expect("run log").1
+    }
+
+    /// One agent's log lines.
+    pub fn agent_lines(&self, id: u32) -> Vec<serde_json::Value> {
+        let path = self.dir.join("agents").join(format!("agent-{id}.jsonl"));
+        std::fs::read_to_string(path).unwrap_or_default().lines().filter_map(|l| serde_json::from_str(l).ok()).collect()
+    }
+}
+
+/// Mean of the J of `records[range]`.
+pub fn mean_j(records: &[StepRecord]) -> f64 {
+    records.iter().map(|r| r.j).sum::<f64>() / records.len().max(1) as f64
+}

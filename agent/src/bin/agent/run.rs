@@ -197,7 +197,7 @@ impl Agent {
             .map_err(z)?;
         let _token = session.liveliness().declare_token(self.keys.alive(Role::Agent, self.uav.0)).await.map_err(z)?;
         let spawn = encode(&SpawnRequest { uav: self.uav, slot: None, start: None });
-        session.put(self.keys.spawn(self.uav), spawn.clone()).await.map_err(z)?;
+        convcao_proto::net::publish(session, self.keys.spawn(self.uav), spawn.clone()).await.map_err(z)?;
         info!(uav = %self.uav, "asked for its UAV");
         let stop = crate::shutdown();
         tokio::pin!(stop);
@@ -211,7 +211,7 @@ impl Agent {
                     _ = tokio::time::sleep(Duration::from_secs(1)) => {
                         if self.last_step.is_none() || last_frame.elapsed() > self.respawn_after {
                             // No sim-server yet, or it went away: ask again (a restarted server needs it).
-                            session.put(self.keys.spawn(self.uav), spawn.clone()).await.map_err(z)?;
+                            convcao_proto::net::publish(session, self.keys.spawn(self.uav), spawn.clone()).await.map_err(z)?;
                         }
                         continue;
                     }
@@ -248,7 +248,7 @@ impl Agent {
                 detections,
             };
             let n_detections = report.detections.len();
-            session.put(self.keys.detections(self.uav), encode(&report)).await.map_err(z)?;
+            convcao_proto::net::publish(session, self.keys.detections(self.uav), encode(&report)).await.map_err(z)?;
             let published = Instant::now();
             // Wait for Δ(k); a newer frame means the sim moved on without us.
             let deadline = tokio::time::Instant::now() + self.delta_timeout;
@@ -300,7 +300,7 @@ impl Agent {
                 }
             };
             let command = PoseCommand { uav: self.uav, step: frame.step, target };
-            session.put(self.keys.command(self.uav), encode(&command)).await.map_err(z)?;
+            convcao_proto::net::publish(session, self.keys.command(self.uav), encode(&command)).await.map_err(z)?;
             let (d, latency) = delta.map_or((None, None), |(d, l)| (d, Some(l)));
             self.write_log(frame.step, pose, n_detections, detect_ms, latency.map(|l| (l, d)), target, held);
         }

@@ -8,6 +8,13 @@
 //! Δ_i(k) =  J(k) − J_cf,i(k)                                          (the authors' code)
 //! ```
 //!
+//! Moving traffic biases J − J_cf,i: an object that UAV i saw at k−1 and another UAV sees at k has moved
+//! since, so i's stale detection no longer matches and J_cf,i counts the object twice; Δ_i then drifts
+//! negative wherever views overlap on traffic. [`Counterfactual::MarginalDifference`] avoids the stale match by
+//! comparing same-time scores only — i's marginal contribution m_i(k) = J(k) − J_−i(k) (J with i left out)
+//! against m_i(k−1) — and replaces J − J_cf,i by m_i(k) − m_i(k−1). With static objects the two agree
+//! whenever i's two views touch the same objects; the run config chooses, and the README reports both.
+//!
 //! W weights metres against radians: ‖W·Δx‖² = Δx² + Δy² + (w_ψ·Δψ)², Δψ wrapped to (−π, π].
 //! The n counterfactuals reuse the scored scene (see `Scene::replacement_loss`): each costs work in
 //! proportion to the objects UAV i touches, not a full re-scoring.
@@ -54,17 +61,29 @@ impl DeltaMode {
     }
 }
 
-/// Parameters of Algorithm 1.
+/// Which counterfactual the difference is taken against.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Counterfactual {
+    /// The paper: J(k) − J_cf,i(k), i's detections of k−1 in place of its detections of k.
+    #[default]
+    PreviousDetections,
+    /// m_i(k) − m_i(k−1) with m_i = J − J_−i: same-time scores only, unbiased by moving objects.
+    MarginalDifference,
+}
+
+/// Parameters of Algorithm 1 (the `[coordinator]` section of the run's file).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct ContributionConfig {
     pub score: ScoreConfig,
     pub delta: DeltaMode,
+    pub counterfactual: Counterfactual,
 }
 
 impl Default for ContributionConfig {
     fn default() -> Self {
-        Self { score: ScoreConfig::default(), delta: DeltaMode::PAPER }
+        Self { score: ScoreConfig::default(), delta: DeltaMode::PAPER, counterfactual: Counterfactual::default() }
     }
 }
 
@@ -107,17 +126,32 @@ pub fn contributions(
         current.iter().map(|u| UavDetections { uav: u.uav, detections: u.detections }).collect();
     let scene = Scene::new(&views, &config.score)?;
     let before: HashMap<UavId, &UavStep<'_>> = previous.iter().map(|u| (u.uav, u)).collect();
+    let previous_scene = match config.counterfactual {
+        Counterfactual::MarginalDifference if !previous.is_empty() => {
+            let views: Vec<UavDetections<'_>> =
+                previous.iter().map(|u| UavDetections { uav: u.uav, detections: u.detections }).collect();
+            Some(Scene::new(&views, &config.score)?)
+        }
+        _ => None,
+    };
     let j = scene.report().j;
     let mut out: Vec<UavContribution> = Vec::with_capacity(current.len());
     for now in current {
         let prev = before.get(&now.uav);
         let loss = scene.replacement_loss(now.uav, prev.map_or(&[][..], |p| p.detections))?;
         let step_norm = prev.map(|p| config.delta.step_norm(&p.pose, &now.pose));
+        let difference = match (&previous_scene, prev) {
+            // m_i(k) − m_i(k−1); m_i = the loss of leaving i out.
+            (Some(earlier), Some(_)) => {
+                scene.replacement_loss(now.uav, &[])? - earlier.replacement_loss(now.uav, &[])?
+            }
+            _ => loss,
+        };
         out.push(UavContribution {
             uav: now.uav,
             counterfactual_j: j - loss,
             step_norm,
-            delta: step_norm.map(|norm| config.delta.delta(loss, norm)),
+            delta: step_norm.map(|norm| config.delta.delta(difference, norm)),
         });
     }
     out.sort_by_key(|c| c.uav);

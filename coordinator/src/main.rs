@@ -19,7 +19,8 @@ use std::time::Duration;
     restarted coordinator continues from its log"
 )]
 struct Cli {
-    /// The run's TOML file ([run], [zenoh], [timeouts] are read; other sections belong to other processes)
+    /// The run's TOML file ([run], [zenoh], [timeouts], [coordinator] are read; other sections belong to other
+    /// processes)
     #[arg(long)]
     config: Option<PathBuf>,
     /// The run log (JSON lines); an existing log is continued
@@ -51,11 +52,21 @@ fn init_logging() {
         .init();
 }
 
+/// The coordinator's view of the run's file.
+#[derive(Debug, Default, serde::Deserialize)]
+#[serde(default)]
+struct CoordinatorFile {
+    #[serde(flatten)]
+    common: Common,
+    coordinator: ContributionConfig,
+}
+
 fn run(cli: Cli) -> Result<(), String> {
-    let mut common: Common = match &cli.config {
+    let file: CoordinatorFile = match &cli.config {
         Some(path) => config::load(path).map_err(|e| e.to_string())?,
-        None => Common::default(),
+        None => CoordinatorFile::default(),
     };
+    let mut common = file.common;
     if let Some(r) = cli.router {
         common.zenoh.router = r;
     }
@@ -66,7 +77,7 @@ fn run(cli: Cli) -> Result<(), String> {
         steps: common.run.steps,
         detections_timeout: Duration::from_millis(common.timeouts.detections_ms),
         log: cli.log,
-        contribution: ContributionConfig::default(),
+        contribution: file.coordinator,
     };
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)

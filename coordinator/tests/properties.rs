@@ -1,5 +1,6 @@
 //! Property tests of the unique-object score and of Algorithm 1's counterfactuals.
 
+use convcao_coordinator::counterfactual::Counterfactual;
 use convcao_coordinator::score::{Scene, ScoreConfig, UavDetections, score};
 use convcao_coordinator::{ContributionConfig, DeltaMode, UavStep, contributions};
 use convcao_proto::messages::Detection;
@@ -169,4 +170,36 @@ fn a_new_member_has_no_delta_and_a_tiny_step_is_guarded() {
     assert!((stayed.delta.unwrap() - (-0.25 / 0.05)).abs() < 1e-9, "{stayed:?}");
     assert_eq!(joined.delta, None);
     assert_eq!(joined.counterfactual_j, 0.5, "J without UAV 9 loses nothing: UAV 0 sees the car too");
+}
+
+#[test]
+fn a_moving_car_seen_by_two_uavs_biases_the_paper_counterfactual_but_not_the_marginal_one() {
+    // Both UAVs see one car at each step; it drove 10 m between the steps. Nobody moved, nothing changed in
+    // what either UAV contributes: the right Δ is 0.
+    let car = |x: f64| [Detection { class: ClassId::CAR, confidence: 0.5, point: Point3::new(x, 0.0, 0.5) }];
+    let (then, now_seen) = (car(0.0), car(10.0));
+    let (p0, p1) = (MonitorPose::new(0.0, -20.0, 1.5), MonitorPose::new(0.0, 20.0, -1.5));
+    let now = [
+        UavStep { uav: UavId(0), pose: p0, detections: &now_seen },
+        UavStep { uav: UavId(1), pose: p1, detections: &now_seen },
+    ];
+    let before = [
+        UavStep { uav: UavId(0), pose: p0, detections: &then },
+        UavStep { uav: UavId(1), pose: p1, detections: &then },
+    ];
+    let undivided =
+        |counterfactual| ContributionConfig { delta: DeltaMode::Undivided, counterfactual, ..Default::default() };
+    let paper = contributions(&now, &before, &undivided(Counterfactual::PreviousDetections)).unwrap();
+    // J_cf,0 holds the stale car and the current one: 1.0 > J = 0.5.
+    assert!(paper.contributions.iter().all(|c| (c.delta.unwrap() + 0.5).abs() < 1e-12), "{paper:?}");
+    let marginal = contributions(&now, &before, &undivided(Counterfactual::MarginalDifference)).unwrap();
+    assert!(marginal.contributions.iter().all(|c| c.delta == Some(0.0)), "{marginal:?}");
+    // A UAV that starts seeing a car nobody else sees gains its confidence either way.
+    let alone = car(50.0);
+    let now = [UavStep { uav: UavId(0), pose: p0, detections: &alone }];
+    let before = [UavStep { uav: UavId(0), pose: p0, detections: &[] }];
+    for mode in [Counterfactual::PreviousDetections, Counterfactual::MarginalDifference] {
+        let out = contributions(&now, &before, &undivided(mode)).unwrap();
+        assert_eq!(out.contributions[0].delta, Some(0.5), "{mode:?}");
+    }
 }

@@ -22,7 +22,7 @@ use thiserror::Error;
 
 /// Parameters of the score.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct ScoreConfig {
     /// Detections of one class from different UAVs closer than this are one object, metres.
     pub match_radius_m: f64,

@@ -4,6 +4,7 @@
 use convcao_agent::detect::DetectorConfig;
 use convcao_agent::detect::localise::LocaliseConfig;
 use convcao_agent::{CaoParams, ConstraintConfig};
+use convcao_coordinator::ContributionConfig;
 use convcao_proto::config::{self, Common, ConfigError, RunSection, TimeoutSection, ZenohSection, field_error};
 use convcao_sim::camera::CameraSpec;
 use serde::{Deserialize, Serialize};
@@ -16,6 +17,7 @@ pub struct SwarmFile {
     pub zenoh: ZenohSection,
     pub timeouts: TimeoutSection,
     pub camera: CameraSpec,
+    pub coordinator: ContributionConfig,
     pub algorithm: CaoParams,
     pub constraints: ConstraintConfig,
     pub detector: DetectorConfig,

@@ -25,12 +25,13 @@ pub fn uav_color(uav: UavId) -> [u8; 3] {
     PALETTE[uav.0 as usize % PALETTE.len()]
 }
 
-/// J(k) over the run; vertical marks where members joined (green) or left (red).
+/// J(k) over the run (thin), its 10-step moving mean (thick), and vertical marks where members joined (green)
+/// or left (red).
 pub fn j_chart(rows: &[StepRecord]) -> Canvas {
     let (w, h, left, right, top, bottom) = (900u32, 420u32, 70.0, 20.0, 40.0, 50.0);
     let mut c = Canvas::new(w, h, [255, 255, 255]);
     let (pw, ph) = (w as f64 - left - right, h as f64 - top - bottom);
-    let max_step = rows.last().map_or(1, |r| r.step.max(1)) as f64;
+    let max_step = rows.last().map_or(1, |r| (r.step + 1).max(1)) as f64;
     let max_j = rows.iter().map(|r| r.j).fold(0.0f64, f64::max).max(1e-9) * 1.1;
     let at = |step: f64, j: f64| (left + pw * step / max_step, top + ph * (1.0 - j / max_j));
     // Grid and axes.
@@ -55,8 +56,19 @@ pub fn j_chart(rows: &[StepRecord]) -> Canvas {
         c.line((x, top), (x, top + ph), color, 1);
     }
     for pair in rows.windows(2) {
-        c.line(at(pair[0].step as f64, pair[0].j), at(pair[1].step as f64, pair[1].j), [20, 80, 200], 2);
+        c.line(at(pair[0].step as f64, pair[0].j), at(pair[1].step as f64, pair[1].j), [150, 180, 235], 1);
     }
+    let smooth: Vec<(f64, f64)> = (0..rows.len())
+        .map(|i| {
+            let window = &rows[i.saturating_sub(9)..=i];
+            (rows[i].step as f64, window.iter().map(|r| r.j).sum::<f64>() / window.len() as f64)
+        })
+        .collect();
+    for pair in smooth.windows(2) {
+        c.line(at(pair[0].0, pair[0].1), at(pair[1].0, pair[1].1), [20, 60, 170], 3);
+    }
+    let legend = "THIN: J(K)   THICK: 10-STEP MEAN";
+    c.text((left + pw) as i64 - text_width(legend, 2) as i64, 12, legend, [20, 60, 170], 2);
     c.text(left as i64, 12, "J(K): UNIQUE-OBJECT SCORE PER STEP", [0, 0, 0], 2);
     let x_label = "STEP K";
     c.text((left + pw) as i64 - text_width(x_label, 2) as i64, h as i64 - 18, x_label, [0, 0, 0], 2);

@@ -54,10 +54,13 @@ fn mean(v: &[f64]) -> f64 {
     if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 }
 }
 
-/// The agents' per-step lines (`agents/agent-N.jsonl`), as loose JSON: step → (latency, detect time) per agent,
-/// and each agent's last counters of refused messages.
-pub fn read_agent_logs(dir: &Path) -> (BTreeMap<u64, Vec<(f64, f64)>>, BTreeMap<String, u64>) {
-    let mut by_step: BTreeMap<u64, Vec<(f64, f64)>> = BTreeMap::new();
+/// Per step, each agent's (Δ latency, detection time), milliseconds.
+pub type AgentTimings = BTreeMap<u64, Vec<(f64, f64)>>;
+
+/// The agents' per-step lines (`agents/agent-N.jsonl`), as loose JSON: their timings, and the sum of each
+/// agent's last counters of refused messages.
+pub fn read_agent_logs(dir: &Path) -> (AgentTimings, BTreeMap<String, u64>) {
+    let mut by_step = AgentTimings::new();
     let mut rejected = BTreeMap::new();
     let Ok(entries) = std::fs::read_dir(dir) else { return (by_step, rejected) };
     for entry in entries.flatten() {

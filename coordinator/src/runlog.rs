@@ -42,6 +42,9 @@ pub struct StepRecord {
     /// Set on the first step after a coordinator (re)start that found an earlier log.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub resumed: bool,
+    /// Set on the first step after the sim-server restarted (its steps count from 0 again).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub sim_restarted: bool,
 }
 
 pub struct RunLog {
@@ -122,6 +125,7 @@ mod tests {
             compute_ms: 0.1,
             rejected: BTreeMap::from([("detections:bad_magic".into(), 2)]),
             resumed: false,
+            sim_restarted: false,
         }
     }
 

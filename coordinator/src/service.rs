@@ -9,7 +9,8 @@
 //! A message that does not decode, is out of range, comes from a key that is not its UAV's, or is for a past
 //! step is dropped, logged and counted in the run log. A restarted coordinator continues after the last step
 //! of its log; for its first step it has no previous detections, so every Δ is empty then (agents treat that
-//! as a step without a measurement).
+//! as a step without a measurement). A restarted sim-server (its ticks count from 0 again, in a new world)
+//! starts the scoring afresh; the first step after it is marked in the log.
 
 use crate::counterfactual::{ContributionConfig, UavStep, contributions};
 use crate::runlog::{RunLog, RunLogError, StepRecord, UavRecord};
@@ -60,6 +61,7 @@ struct State {
     previous: Vec<DetectionReport>,
     next_step: u64,
     resumed: bool,
+    sim_restarted: bool,
 }
 
 impl State {
@@ -134,6 +136,7 @@ pub async fn run(
         previous: Vec::new(),
         next_step: last.map_or(0, |r| r.step + 1),
         resumed: last.is_some(),
+        sim_restarted: false,
     };
     if let Some(r) = last {
         info!(step = r.step, path = %config.log.display(), "resuming after the last logged step");
@@ -185,6 +188,15 @@ pub async fn run(
                 match event {
                     Event::Tick(key, bytes) => {
                         let Some(tick) = state.decode::<Tick>("tick", &key, &bytes) else { continue };
+                        // Ticks only go forward; one far behind is a restarted sim-server with a new world.
+                        if tick.step + 1 < state.next_step {
+                            warn!(step = tick.step, expected = state.next_step, "the sim-server restarted: scoring afresh");
+                            state.next_step = tick.step;
+                            state.current = None;
+                            state.previous.clear();
+                            state.reports.clear();
+                            state.sim_restarted = true;
+                        }
                         // The sim moved on without this step's Δ: score it with what came.
                         if state.current.as_ref().is_some_and(|(s, _, _)| *s < tick.step) {
                             let missing = state.waiting();
@@ -274,6 +286,7 @@ async fn score_step(
         compute_ms,
         rejected: state.rejected.clone(),
         resumed: std::mem::take(&mut state.resumed),
+        sim_restarted: std::mem::take(&mut state.sim_restarted),
     };
     log.append(&record)?;
     let message = StepContributions {

@@ -75,6 +75,10 @@ pub async fn launch(opts: LaunchOptions) -> Result<Summary, String> {
         }
         let ended = ["sim-server", "coordinator"].into_iter().find_map(|n| procs.exited(n).map(|s| (n, s)));
         if let Some((name, status)) = ended {
+            // The coordinator ends right after publishing the last step, which may still be on its way here.
+            if status.success() && last_logged_step(&out) == Some(steps - 1) {
+                break Ok(());
+            }
             break Err(ended_early(status.success(), name, &out.join("logs").join(format!("{name}.log"))));
         }
         if last_progress.elapsed() > stall {
@@ -106,6 +110,11 @@ pub async fn launch(opts: LaunchOptions) -> Result<Summary, String> {
     std::fs::write(out.join("summary.json"), json + "\n").map_err(|e| e.to_string())?;
     draw_pictures(&file, &out, &records, &frames)?;
     Ok(summary)
+}
+
+/// The last step in the run log, if any.
+fn last_logged_step(out: &Path) -> Option<u64> {
+    RunLog::open(&out.join("run.jsonl")).ok()?.1.last().map(|r| r.step)
 }
 
 /// A process the run cannot go on without ended before the last step.

@@ -150,7 +150,9 @@ impl Agent {
             constraint_config: file.constraints,
             localise_config: file.localise,
             delta_timeout: Duration::from_millis(t.delta_ms),
-            respawn_after: Duration::from_millis(t.commands_ms * 2),
+            // Re-asking is harmless (the sim-server keeps an existing UAV), so a restarted server gets its
+            // swarm back within about two seconds.
+            respawn_after: Duration::from_secs(2),
             detector,
             cao: Cao::new(file.algorithm, seed).map_err(|e| e.to_string())?,
             obstacles: ObstacleMap::new(),

@@ -393,7 +393,7 @@ fn snapshot(
     let mut picture: Canvas = map::draw_city(&world.city, &frame_map);
     map::draw_objects(&mut picture, &frame_map, &objects);
     map::draw_areas(&mut picture, &frame_map, &world.city.areas);
-    map::draw_uav(&mut picture, &frame_map, &camera, map::AREA_COLORS[area as usize - 1]);
+    map::draw_uav(&mut picture, &frame_map, &camera, map::AREA_COLORS[area as usize - 1], 120.0);
     io(picture.save_png(&out.join("map.png")), "map.png")?;
     let visible = seen.iter().filter(|o| o.visible_px > 0).count();
     println!(

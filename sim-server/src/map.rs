@@ -134,9 +134,9 @@ pub fn footprint(camera: &Camera, max_range_m: f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// A UAV marker with its heading and its camera footprint, shaded.
-pub fn draw_uav(canvas: &mut Canvas, frame: &MapFrame, camera: &Camera, color: [u8; 3]) {
-    let poly: Vec<(f64, f64)> = footprint(camera, 120.0).into_iter().map(|(x, y)| frame.to_px(x, y)).collect();
+/// A UAV marker with its heading and its camera footprint out to `range_m`, shaded.
+pub fn draw_uav(canvas: &mut Canvas, frame: &MapFrame, camera: &Camera, color: [u8; 3], range_m: f64) {
+    let poly: Vec<(f64, f64)> = footprint(camera, range_m).into_iter().map(|(x, y)| frame.to_px(x, y)).collect();
     fill_polygon(canvas, &poly, color, 0.3);
     canvas.polygon(&poly, color, 2);
     let at = frame.to_px(camera.position.x, camera.position.y);

@@ -10,6 +10,9 @@ use convcao_sim::image_io::Canvas;
 use convcao_sim::map::{self, MapFrame};
 use std::collections::BTreeMap;
 
+/// How far the final camera footprints are drawn: the range within which the detector is reliable.
+const FOOTPRINT_RANGE_M: f64 = 40.0;
+
 /// A colour per UAV, cycling.
 pub fn uav_color(uav: UavId) -> [u8; 3] {
     const PALETTE: [[u8; 3]; 8] = [
@@ -76,7 +79,7 @@ pub fn j_chart(rows: &[StepRecord]) -> Canvas {
 }
 
 /// The area's neighbourhood from above, each UAV's path in its colour (start ○, end ● with the final camera
-/// footprint).
+/// footprint out to 40 m).
 pub fn trajectories(
     city: &City,
     area: &OperationalArea,
@@ -98,7 +101,7 @@ pub fn trajectories(
     areas[area_index] = area.clone();
     map::draw_areas(&mut c, &frame, &areas);
     for (uav, camera) in finals {
-        map::draw_uav(&mut c, &frame, camera, uav_color(*uav));
+        map::draw_uav(&mut c, &frame, camera, uav_color(*uav), FOOTPRINT_RANGE_M);
     }
     for (uav, track) in tracks {
         let color = uav_color(*uav);

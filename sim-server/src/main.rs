@@ -8,7 +8,7 @@ use convcao_proto::{MonitorPose, UavId};
 use convcao_sim::camera::CameraSpec;
 use convcao_sim::image_io::{self, Canvas};
 use convcao_sim::map::{self, MapFrame};
-use convcao_sim::server::{ServerConfig, serve};
+use convcao_sim::server::{ServerConfig, WorldSection, serve};
 use convcao_sim::truth;
 use convcao_sim::world::World;
 use std::path::PathBuf;
@@ -198,6 +198,7 @@ fn main() -> ExitCode {
             start_timeout_ms,
             max_steps,
             !no_truth,
+            WorldSection::default(),
             net,
             summary,
         ),
@@ -224,6 +225,7 @@ fn serve_command(
     start_timeout_ms: u64,
     max_steps: Option<u64>,
     publish_truth: bool,
+    world: WorldSection,
     net: NetArgs,
     summary_path: Option<PathBuf>,
 ) -> Result<(), String> {
@@ -246,6 +248,7 @@ fn serve_command(
         start_timeout: Duration::from_millis(start_timeout_ms),
         max_steps,
         publish_truth,
+        world,
     };
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().map_err(|e| e.to_string())?;
     let summary = runtime.block_on(async {
@@ -279,6 +282,7 @@ struct SimFile {
     #[serde(flatten)]
     common: convcao_proto::config::Common,
     camera: CameraSpec,
+    sim: WorldSection,
 }
 
 fn run_command(path: &std::path::Path, router: Option<String>, summary: Option<PathBuf>) -> Result<(), String> {
@@ -308,6 +312,7 @@ fn run_command(path: &std::path::Path, router: Option<String>, summary: Option<P
         t.start_ms,
         Some(run.steps),
         false,
+        file.sim,
         net,
         summary,
     )

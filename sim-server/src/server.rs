@@ -37,6 +37,18 @@ pub struct ServerConfig {
     /// Stop after this many steps.
     pub max_steps: Option<u64>,
     pub publish_truth: bool,
+    pub world: WorldSection,
+}
+
+/// The `[sim]` section of the run's file: how the world behaves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldSection {
+    /// Freeze the traffic where it stands after `warmup_steps`: a static scene, to tell the algorithm's
+    /// behaviour apart from the noise moving traffic puts into Δ.
+    pub frozen_traffic: bool,
+    /// Steps of traffic simulated before step 0 (the queues and flows build up).
+    pub warmup_steps: u32,
 }
 
 /// What a run of the server did.
@@ -161,7 +173,11 @@ struct Server {
 
 impl Server {
     fn new(config: ServerConfig, keys: Keys) -> Self {
-        let world = World::new(config.seed, config.camera);
+        let mut world = World::new(config.seed, config.camera);
+        for _ in 0..config.world.warmup_steps {
+            world.traffic.advance(crate::world::STEP_S);
+        }
+        world.traffic_moves = !config.world.frozen_traffic;
         Self {
             config,
             keys,

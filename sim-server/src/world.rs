@@ -25,6 +25,8 @@ pub struct World {
     pub limits: AirframeLimits,
     pub uavs: BTreeMap<UavId, Uav>,
     pub step: u64,
+    /// False freezes the traffic where it stands (a static scene, for experiments).
+    pub traffic_moves: bool,
     index: SolidIndex,
     /// Solids taller than the lowest flight altitude minus clearance: what a UAV can hit.
     obstacles: Vec<Solid>,
@@ -43,6 +45,7 @@ impl World {
             limits: AirframeLimits::default(),
             uavs: BTreeMap::new(),
             step: 0,
+            traffic_moves: true,
             index,
             obstacles,
         }
@@ -81,7 +84,9 @@ impl World {
                 self.uavs.insert(*id, uav);
             }
         }
-        self.traffic.advance(STEP_S);
+        if self.traffic_moves {
+            self.traffic.advance(STEP_S);
+        }
         self.step += 1;
     }
 
@@ -116,6 +121,21 @@ mod tests {
         assert!(u.collided, "{u:?}");
         assert!(!tower.footprint_contains(u.pose.x, u.pose.y, 0.0));
         assert!(u.pose.x > start.x + 2.0, "it flew until it touched");
+    }
+
+    #[test]
+    fn frozen_traffic_stands_still_while_uavs_fly() {
+        let mut world = World::new(5, CameraSpec::default());
+        world.traffic_moves = false;
+        world.spawn(UavId(0), 0, MonitorPose::new(0.0, 0.0, 0.0));
+        world.uavs.get_mut(&UavId(0)).unwrap().target = MonitorPose::new(3.0, 0.0, 0.0);
+        let before = world.traffic.objects();
+        world.advance();
+        assert_eq!(world.traffic.objects(), before);
+        assert!(world.uavs[&UavId(0)].pose.x > 2.0, "physics still runs");
+        world.traffic_moves = true;
+        world.advance();
+        assert_ne!(world.traffic.objects(), before, "and moving traffic does move");
     }
 
     #[test]

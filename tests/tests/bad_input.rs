@@ -2,10 +2,11 @@
 //! poses while four agents fly: nothing crashes, every step is scored, and the refusals are counted.
 
 use convcao_proto::messages::{
-    Contribution, DespawnRequest, DetectionReport, PoseCommand, SpawnRequest, StepContributions, Tick,
+    CameraPose, Contribution, DespawnRequest, DetectionReport, Intrinsics, PoseCommand, SensorFrame, SpawnRequest,
+    StepContributions, Tick,
 };
 use convcao_proto::net::NetConfig;
-use convcao_proto::{MonitorPose, UavId, encode};
+use convcao_proto::{MonitorPose, Point3, UavId, encode};
 use convcao_tests::TestSwarm;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -26,6 +27,14 @@ fn garbage(rng: &mut ChaCha8Rng, round: u64, uav: UavId) -> Vec<Vec<u8>> {
             contributions: vec![Contribution { uav, pose: nan, delta: Some(f64::INFINITY) }],
         }),
         encode(&Tick { step: round, sim_time_s: f64::NAN, live: vec![uav] }),
+        encode(&SensorFrame {
+            uav,
+            step: round,
+            camera: CameraPose { position: Point3::new(0.0, 0.0, 15.0), yaw: f64::NAN, pitch: -0.7, roll: 0.0 },
+            intrinsics: Intrinsics { width: 2, height: 1, fx: 1.0, fy: 1.0, cx: 1.0, cy: 0.5 },
+            rgb: vec![0; 6],
+            depth: vec![f32::NAN, 1.0],
+        }),
     ];
     let mut out = Vec::new();
     for payload in valid_shapes {
@@ -100,8 +109,9 @@ async fn garbage_on_every_key_is_refused_and_counted() {
     assert!(rejected.values().sum::<u64>() > 100);
     for id in 0..4 {
         let last = swarm.agent_lines(id).pop().expect("agent log");
-        let counted: u64 = last["rejected"].as_object().unwrap().values().filter_map(|v| v.as_u64()).sum();
-        assert!(counted > 0, "agent {id} counted no refusal: {last}");
+        let counted = last["rejected"].as_object().unwrap();
+        assert!(counted.keys().any(|k| k.starts_with("frame:")), "agent {id} counted no refused frame: {last}");
+        assert!(counted.keys().any(|k| k.starts_with("contributions:")), "agent {id}: no refused Δ: {last}");
     }
     let sim: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(swarm.dir.join("sim-summary.json")).unwrap()).unwrap();

@@ -7,6 +7,7 @@ use convcao_agent::{CaoParams, ConstraintConfig};
 use convcao_coordinator::ContributionConfig;
 use convcao_proto::config::{self, Common, ConfigError, RunSection, TimeoutSection, ZenohSection, field_error};
 use convcao_sim::camera::CameraSpec;
+use convcao_sim::server::WorldSection;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -17,6 +18,7 @@ pub struct SwarmFile {
     pub zenoh: ZenohSection,
     pub timeouts: TimeoutSection,
     pub camera: CameraSpec,
+    pub sim: WorldSection,
     pub coordinator: ContributionConfig,
     pub algorithm: CaoParams,
     pub constraints: ConstraintConfig,

@@ -240,7 +240,15 @@ impl Agent {
             self.last_step = Some(frame.step);
             let pose = MonitorPose::new(frame.camera.position.x, frame.camera.position.y, frame.camera.yaw);
             let t = Instant::now();
-            let detections = self.sense(&frame)?;
+            let detections = match self.sense(&frame) {
+                Ok(d) => d,
+                Err(e) => {
+                    // A failed inference costs this step's detections, not the agent.
+                    warn!(uav = %self.uav, step = frame.step, "detection failed: {e}");
+                    *self.rejected.entry("detector:error".into()).or_default() += 1;
+                    Vec::new()
+                }
+            };
             let detect_ms = t.elapsed().as_secs_f64() * 1e3;
             let report = DetectionReport {
                 uav: self.uav,

@@ -98,9 +98,12 @@ pub async fn launch(opts: LaunchOptions) -> Result<Summary, String> {
     procs.stop_all(Duration::from_secs(3));
     let frames = observer.last_frames();
     let _ = observer.session.close().await;
-    outcome?;
-
+    // Whatever ran is summarised and drawn, an interrupted or failed run included.
     let (_, records) = RunLog::open(&out.join("run.jsonl")).map_err(|e| e.to_string())?;
+    if records.is_empty() {
+        outcome?;
+        return Err("the coordinator logged no step".into());
+    }
     let steps_per_s = match (first, last) {
         (Some(a), Some(b)) if records.len() > 1 && b > a => (records.len() - 1) as f64 / (b - a).as_secs_f64(),
         _ => 0.0,
@@ -109,7 +112,7 @@ pub async fn launch(opts: LaunchOptions) -> Result<Summary, String> {
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
     std::fs::write(out.join("summary.json"), json + "\n").map_err(|e| e.to_string())?;
     draw_pictures(&file, &out, &records, &frames)?;
-    Ok(summary)
+    outcome.map(|()| summary).map_err(|e| format!("{e}; what ran is summarised in {}", out.display()))
 }
 
 /// The last step in the run log, if any.

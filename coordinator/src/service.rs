@@ -16,7 +16,7 @@ use crate::counterfactual::{ContributionConfig, UavStep, contributions};
 use crate::runlog::{RunLog, RunLogError, StepRecord, UavRecord};
 use convcao_proto::keys::{Keys, Role, RunName};
 use convcao_proto::messages::{Contribution, DetectionReport, StepContributions, Tick};
-use convcao_proto::{DecodeError, Message, UavId, decode, encode};
+use convcao_proto::{Message, Refusals, UavId, encode};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -52,7 +52,7 @@ struct State {
     keys: Keys,
     live: BTreeSet<UavId>,
     members: BTreeSet<UavId>,
-    rejected: BTreeMap<String, u64>,
+    rejected: Refusals,
     /// Reports by step, for the current step and any that arrive early.
     reports: BTreeMap<u64, BTreeMap<UavId, DetectionReport>>,
     /// The step being collected, and when its tick came.
@@ -66,21 +66,11 @@ struct State {
 
 impl State {
     fn reject(&mut self, what: &str, key: &str, reason: &str) {
-        warn!(%key, reason, "refused {what}");
-        *self.rejected.entry(format!("{what}:{reason}")).or_default() += 1;
+        self.rejected.refuse(what, key, reason);
     }
 
     fn decode<M: Message>(&mut self, what: &str, key: &str, bytes: &[u8]) -> Option<M> {
-        match decode::<M>(bytes) {
-            Ok(m) => Some(m),
-            Err(e) => {
-                if let DecodeError::Invalid(v) = &e {
-                    warn!(%key, field = v.field, "invalid {what}: {v}");
-                }
-                self.reject(what, key, e.label());
-                None
-            }
-        }
+        self.rejected.decode(what, key, bytes)
     }
 
     fn on_report(&mut self, key: &str, bytes: &[u8]) {
@@ -130,7 +120,7 @@ pub async fn run(
         keys: keys.clone(),
         live: BTreeSet::new(),
         members: last.map(|r| r.members.iter().copied().collect()).unwrap_or_default(),
-        rejected: last.map(|r| r.rejected.clone()).unwrap_or_default(),
+        rejected: Refusals { counts: last.map(|r| r.rejected.clone()).unwrap_or_default() },
         reports: BTreeMap::new(),
         current: None,
         previous: Vec::new(),
@@ -284,7 +274,7 @@ async fn score_step(
         uavs,
         wait_ms,
         compute_ms,
-        rejected: state.rejected.clone(),
+        rejected: state.rejected.counts.clone(),
         resumed: std::mem::take(&mut state.resumed),
         sim_restarted: std::mem::take(&mut state.sim_restarted),
     };

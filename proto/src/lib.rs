@@ -16,12 +16,14 @@ pub mod codec;
 pub mod geometry;
 pub mod keys;
 pub mod messages;
+pub mod refusals;
 pub mod validate;
 
 pub use area::{AreaError, OperationalArea};
 pub use classes::ClassId;
 pub use codec::{DecodeError, Message, MessageKind, PROTOCOL_VERSION, decode, encode};
 pub use geometry::{MonitorPose, Point3, UavId, wrap_angle};
+pub use refusals::Refusals;
 pub use validate::{Validate, ValidationError};
 
 #[cfg(feature = "config")]

@@ -1,8 +1,10 @@
 //! Detector training data: frames from poses sampled as the swarm would fly them, with labels in the YOLO
 //! text format (one `class cx cy w h` line per object, normalised to the image).
 
-use crate::camera::CameraSpec;
+use crate::camera::{Camera, CameraSpec};
 use crate::image_io;
+use crate::render::Frame;
+use crate::traffic::Object;
 use crate::truth::{self, ObjectInView};
 use crate::world::World;
 use convcao_proto::{ClassId, MonitorPose, OperationalArea, UavId};
@@ -26,13 +28,17 @@ impl Default for LabelRule {
     }
 }
 
+impl LabelRule {
+    /// Whether `object` is visible enough to be labelled.
+    pub fn labels(&self, object: &ObjectInView) -> bool {
+        object.visible_fraction >= self.min_visible_fraction && object.visible_px >= self.min_visible_px
+    }
+}
+
 /// The YOLO label lines of one frame.
 pub fn yolo_labels(objects: &[ObjectInView], width: u32, height: u32, rule: &LabelRule) -> String {
     let mut out = String::new();
-    for o in objects
-        .iter()
-        .filter(|o| o.visible_fraction >= rule.min_visible_fraction && o.visible_px >= rule.min_visible_px)
-    {
+    for o in objects.iter().filter(|o| rule.labels(o)) {
         let Some(class) = ClassId::OF_INTEREST.iter().position(|c| *c == o.class_id) else { continue };
         let [u0, v0, u1, v1] = o.bbox;
         let (w, h) = (width as f64, height as f64);
@@ -59,6 +65,27 @@ pub fn sample_pose(rng: &mut ChaCha8Rng, area: &OperationalArea) -> MonitorPose 
     }
 }
 
+/// One view of a sampled frame: the camera, the objects of interest as they stand, and the rendering.
+pub struct SampledView {
+    pub camera: Camera,
+    pub objects: Vec<Object>,
+    pub frame: Frame,
+}
+
+/// Advances the world one step, then renders it from a new pose: uniform over one of the three areas, at a
+/// random flight slot, any yaw (UAV 0 is moved there).
+pub fn next_view(world: &mut World, rng: &mut ChaCha8Rng) -> SampledView {
+    world.advance();
+    let area = world.city.areas[rng.random_range(0..world.city.areas.len())].clone();
+    let pose = sample_pose(rng, &area);
+    world.despawn(UavId(0));
+    world.spawn(UavId(0), rng.random_range(0..8), pose);
+    let camera = world.camera_of(&world.uavs[&UavId(0)]);
+    let objects = world.traffic.objects();
+    let frame = world.render(&camera, &objects);
+    SampledView { camera, objects, frame }
+}
+
 /// Writes `frames` frames to `out/images/NNNNNN.png`, `out/labels/NNNNNN.txt` (and the depth as
 /// `out/depth/NNNNNN.pfm`), plus `out/classes.txt`. Calls `progress(done, total)` after every frame.
 pub fn export(
@@ -78,15 +105,8 @@ pub fn export(
     let rule = LabelRule::default();
     let mut labels = 0;
     for i in 0..frames {
-        // Traffic moves on between frames; each frame a new pose in one of the three areas, at a flight slot.
-        world.advance();
-        let area = world.city.areas[rng.random_range(0..3)].clone();
-        let pose = sample_pose(&mut rng, &area);
-        world.despawn(UavId(0));
-        world.spawn(UavId(0), rng.random_range(0..8), pose);
-        let camera = world.camera_of(&world.uavs[&UavId(0)]);
-        let objects = world.traffic.objects();
-        let frame = world.render(&camera, &objects);
+        // Traffic moves on between frames; each frame a new pose.
+        let SampledView { camera, objects, frame } = next_view(&mut world, &mut rng);
         let name = format!("{i:06}");
         image_io::write_png(
             &out.join("images").join(format!("{name}.png")),

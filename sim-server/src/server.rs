@@ -12,7 +12,7 @@ use crate::truth;
 use crate::world::World;
 use convcao_proto::keys::{Keys, Role, RunName};
 use convcao_proto::messages::{DespawnRequest, PoseCommand, SensorFrame, SpawnRequest, Tick, UavState};
-use convcao_proto::{DecodeError, Message, MonitorPose, UavId, decode, encode};
+use convcao_proto::{Message, MonitorPose, Refusals, UavId, encode};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::collections::{BTreeMap, BTreeSet};
@@ -58,7 +58,7 @@ pub struct ServerSummary {
     /// Steps that advanced on the timeout rather than on every command.
     pub timed_out_steps: u64,
     /// Refused messages by reason.
-    pub rejected: BTreeMap<String, u64>,
+    pub rejected: Refusals,
     pub spawned: u64,
     pub collisions: u64,
 }
@@ -191,29 +191,15 @@ impl Server {
     }
 
     fn reject(&mut self, what: &str, key: &str, reason: &str) {
-        warn!(%key, reason, "refused {what}");
-        *self.summary.rejected.entry(format!("{what}:{reason}")).or_default() += 1;
+        self.summary.rejected.refuse(what, key, reason);
     }
 
     fn decoded<M: Message>(&mut self, what: &str, key: &str, bytes: &[u8]) -> Option<(UavId, M)> {
-        let uav = match self.keys.uav_of(key) {
-            Ok(uav) => uav,
-            Err(_) => {
-                self.reject(what, key, "foreign_key");
-                return None;
-            }
+        let Ok(uav) = self.keys.uav_of(key) else {
+            self.reject(what, key, "foreign_key");
+            return None;
         };
-        match decode::<M>(bytes) {
-            Ok(m) => Some((uav, m)),
-            Err(e) => {
-                let label = e.label();
-                if let DecodeError::Invalid(v) = &e {
-                    warn!(%key, field = v.field, "invalid {what}: {v}");
-                }
-                self.reject(what, key, label);
-                None
-            }
-        }
+        self.summary.rejected.decode(what, key, bytes).map(|m| (uav, m))
     }
 
     /// Handles one event; returns the UAV whose command for this step arrived.

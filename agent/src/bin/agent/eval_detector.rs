@@ -6,12 +6,11 @@ use convcao_agent::detect::eval::{self, EvalConfig, FrameResult, TruthBox};
 use convcao_agent::detect::localise::{LocaliseConfig, localise};
 use convcao_agent::detect::{Detector, OnnxDetector};
 use convcao_agent::picture;
-use convcao_proto::UavId;
 use convcao_sim::camera::CameraSpec;
-use convcao_sim::dataset::{LabelRule, sample_pose};
+use convcao_sim::dataset::{LabelRule, SampledView, next_view};
 use convcao_sim::truth;
 use convcao_sim::world::World;
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::io::Write;
 use std::path::PathBuf;
@@ -66,14 +65,7 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
         // A stream of its own, so evaluation poses never coincide with the dataset's for the same seed.
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xE7A1_0000);
         for _ in 0..args.frames {
-            world.advance();
-            let area = world.city.areas[rng.random_range(0..world.city.areas.len())].clone();
-            let pose = sample_pose(&mut rng, &area);
-            world.despawn(UavId(0));
-            world.spawn(UavId(0), rng.random_range(0..8), pose);
-            let camera = world.camera_of(&world.uavs[&UavId(0)]);
-            let objects = world.traffic.objects();
-            let frame = world.render(&camera, &objects);
+            let SampledView { camera, objects, frame } = next_view(&mut world, &mut rng);
             let t = Instant::now();
             let boxes = detector.detect(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
             infer_s += t.elapsed().as_secs_f64();
@@ -97,7 +89,7 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
                         .clamp(-1.0, 1.0)
                         .asin()
                         .to_degrees(),
-                    counted: o.visible_fraction >= rule.min_visible_fraction && o.visible_px >= rule.min_visible_px,
+                    counted: rule.labels(o),
                 })
                 .collect();
             if drawn < args.pictures && !boxes.is_empty() {

@@ -14,7 +14,7 @@ use convcao_proto::messages::{
     Detection, DetectionReport, MAX_DETECTIONS, PoseCommand, SensorFrame, SpawnRequest, StepContributions,
 };
 use convcao_proto::net::NetConfig;
-use convcao_proto::{DecodeError, Message, MonitorPose, Point3, UavId, camera, decode, encode};
+use convcao_proto::{Message, MonitorPose, Point3, Refusals, UavId, camera, encode};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -116,7 +116,7 @@ struct Agent {
     obstacles: ObstacleMap,
     others: Vec<MonitorPose>,
     last_step: Option<u64>,
-    rejected: BTreeMap<String, u64>,
+    rejected: Refusals,
     log: Option<std::fs::File>,
 }
 
@@ -158,27 +158,17 @@ impl Agent {
             obstacles: ObstacleMap::new(),
             others: Vec::new(),
             last_step: None,
-            rejected: BTreeMap::new(),
+            rejected: Refusals::default(),
             log,
         })
     }
 
     fn reject(&mut self, what: &str, reason: &str) {
-        warn!(uav = %self.uav, reason, "refused {what}");
-        *self.rejected.entry(format!("{what}:{reason}")).or_default() += 1;
+        self.rejected.refuse(what, &self.keys.frame(self.uav), reason);
     }
 
-    fn decoded<M: Message>(&mut self, what: &str, bytes: &[u8]) -> Option<M> {
-        match decode::<M>(bytes) {
-            Ok(m) => Some(m),
-            Err(e) => {
-                if let DecodeError::Invalid(v) = &e {
-                    warn!(field = v.field, "invalid {what}: {v}");
-                }
-                self.reject(what, e.label());
-                None
-            }
-        }
+    fn decoded<M: Message>(&mut self, what: &str, key: &str, bytes: &[u8]) -> Option<M> {
+        self.rejected.decode(what, key, bytes)
     }
 
     async fn fly(mut self, session: &zenoh::Session) -> Result<(), String> {
@@ -245,7 +235,7 @@ impl Agent {
                 Err(e) => {
                     // A failed inference costs this step's detections, not the agent.
                     warn!(uav = %self.uav, step = frame.step, "detection failed: {e}");
-                    *self.rejected.entry("detector:error".into()).or_default() += 1;
+                    self.rejected.refuse("detector", "-", "error");
                     Vec::new()
                 }
             };
@@ -276,7 +266,7 @@ impl Agent {
                             }
                         }
                         Some(Event::Contributions(bytes)) => {
-                            let Some(c) = self.decoded::<StepContributions>("contributions", &bytes) else { continue };
+                            let Some(c) = self.decoded::<StepContributions>("contributions", &self.keys.contributions(), &bytes) else { continue };
                             if c.step != frame.step {
                                 continue;
                             }
@@ -318,7 +308,7 @@ impl Agent {
 
     /// A frame for this UAV, or `None` (counted) when it cannot be trusted.
     fn frame(&mut self, bytes: &[u8]) -> Option<SensorFrame> {
-        let f = self.decoded::<SensorFrame>("frame", bytes)?;
+        let f = self.decoded::<SensorFrame>("frame", &self.keys.frame(self.uav), bytes)?;
         if f.uav != self.uav {
             self.reject("frame", "uav_mismatch");
             return None;
@@ -369,7 +359,7 @@ impl Agent {
             delta: delta.and_then(|d| d.1),
             held,
             target,
-            rejected: self.rejected.clone(),
+            rejected: self.rejected.counts.clone(),
         };
         let text = serde_json::to_string(&line).expect("log lines serialise") + "\n";
         if let Err(e) = file.write_all(text.as_bytes()) {

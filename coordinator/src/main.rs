@@ -86,17 +86,9 @@ fn run(cli: Cli) -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     runtime.block_on(async {
         let session = NetConfig::client_of(&common.zenoh).open().await.map_err(|e| e.to_string())?;
-        let result = service::run(&session, config, shutdown()).await.map_err(|e| e.to_string());
+        let result =
+            service::run(&session, config, convcao_proto::net::shutdown_signal()).await.map_err(|e| e.to_string());
         let _ = session.close().await;
         result
     })
-}
-
-/// Resolves on Ctrl-C or SIGTERM.
-async fn shutdown() {
-    let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("signal handler");
-    tokio::select! {
-        _ = tokio::signal::ctrl_c() => {}
-        _ = term.recv() => {}
-    }
 }

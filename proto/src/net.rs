@@ -132,6 +132,18 @@ pub async fn publish(session: &zenoh::Session, key: String, payload: Vec<u8>) ->
     session.put(key, payload).congestion_control(zenoh::qos::CongestionControl::Block).express(true).await
 }
 
+/// Resolves on Ctrl-C or SIGTERM: how every process of the run is asked to stop.
+pub async fn shutdown_signal() {
+    let Ok(mut term) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) else {
+        let _ = tokio::signal::ctrl_c().await;
+        return;
+    };
+    tokio::select! {
+        _ = tokio::signal::ctrl_c() => {}
+        _ = term.recv() => {}
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

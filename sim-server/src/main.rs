@@ -253,16 +253,7 @@ fn serve_command(
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().map_err(|e| e.to_string())?;
     let summary = runtime.block_on(async {
         let session = zenoh::open(zenoh_config).await.map_err(|e| format!("cannot open the Zenoh session: {e}"))?;
-        let stop = async {
-            let Ok(mut term) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) else {
-                let _ = tokio::signal::ctrl_c().await;
-                return;
-            };
-            tokio::select! {
-                _ = tokio::signal::ctrl_c() => {}
-                _ = term.recv() => {}
-            }
-        };
+        let stop = convcao_proto::net::shutdown_signal();
         let summary = serve(&session, config, stop).await.map_err(|e| format!("zenoh: {e}"))?;
         let _ = session.close().await;
         Ok::<_, String>(summary)

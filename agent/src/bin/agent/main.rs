@@ -70,14 +70,3 @@ fn main() -> ExitCode {
         }
     }
 }
-
-/// Resolves on Ctrl-C or SIGTERM.
-pub async fn shutdown() {
-    let Ok(mut term) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) else {
-        return std::future::pending().await;
-    };
-    tokio::select! {
-        _ = tokio::signal::ctrl_c() => {}
-        _ = term.recv() => {}
-    }
-}

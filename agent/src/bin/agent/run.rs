@@ -191,7 +191,7 @@ impl Agent {
         let spawn = encode(&SpawnRequest { uav: self.uav, slot: None, start: None });
         convcao_proto::net::publish(session, self.keys.spawn(self.uav), spawn.clone()).await.map_err(z)?;
         info!(uav = %self.uav, "asked for its UAV");
-        let stop = crate::shutdown();
+        let stop = convcao_proto::net::shutdown_signal();
         tokio::pin!(stop);
         let mut last_frame = Instant::now();
         let mut pending: Option<SensorFrame> = None;

@@ -1,7 +1,10 @@
 //! The run log: one JSON line per scored step, appended (and flushed) before the step's Δ are published, so
-//! that a coordinator killed at any point restarts from the last line it wrote.
+//! that a coordinator killed at any point restarts from the last line it wrote. Each line holds every UAV's
+//! detections of the step, so the log alone reproduces J and every Δ (`swarm replay`, [`crate::replay`]) and a
+//! restarted coordinator has the previous step to compute Δ from.
 
-use convcao_proto::{MonitorPose, UavId};
+use convcao_proto::messages::Detection;
+use convcao_proto::{ClassId, MonitorPose, Point3, UavId};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
@@ -18,6 +21,41 @@ pub struct UavRecord {
     pub delta: Option<f64>,
     /// s_i(k): the UAV's own score (its best detection per object it sees).
     pub own_score: f64,
+    /// y_i(k): the detections themselves, each as `[class, confidence, x, y, z]` (empty in logs written before
+    /// they were recorded).
+    #[serde(default, with = "compact")]
+    pub found: Vec<Detection>,
+}
+
+impl UavRecord {
+    /// The UAV's measurement as Algorithm 1 takes it.
+    pub fn as_step(&self) -> crate::UavStep<'_> {
+        crate::UavStep { uav: self.uav, pose: self.pose, detections: &self.found }
+    }
+}
+
+/// Detections as arrays of five numbers: a fifth of the size of the field-named form.
+mod compact {
+    use super::*;
+    use serde::{Deserializer, Serializer};
+
+    type Row = (u16, f32, f64, f64, f64);
+
+    pub fn serialize<S: Serializer>(found: &[Detection], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(found.iter().map(|d| (d.class.0, d.confidence, d.point.x, d.point.y, d.point.z)))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Detection>, D::Error> {
+        let rows = Vec::<Row>::deserialize(d)?;
+        Ok(rows
+            .into_iter()
+            .map(|(class, confidence, x, y, z)| Detection {
+                class: ClassId(class),
+                confidence,
+                point: Point3::new(x, y, z),
+            })
+            .collect())
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -90,6 +128,22 @@ impl RunLog {
         Ok((Self { path: path.to_path_buf(), file }, records))
     }
 
+    /// The records of a log, read only (a torn last line is left out, the file is not touched).
+    pub fn read(path: &Path) -> Result<Vec<StepRecord>, RunLogError> {
+        let io = |e: std::io::Error| RunLogError::Io { path: path.to_path_buf(), reason: e.to_string() };
+        let text = std::fs::read_to_string(path).map_err(io)?;
+        let lines: Vec<&str> = text.lines().collect();
+        let mut records = Vec::with_capacity(lines.len());
+        for (i, line) in lines.iter().enumerate() {
+            match serde_json::from_str::<StepRecord>(line) {
+                Ok(r) => records.push(r),
+                Err(_) if i + 1 == lines.len() => {}
+                Err(e) => return Err(RunLogError::Corrupt { path: path.into(), line: i + 1, reason: e.to_string() }),
+            }
+        }
+        Ok(records)
+    }
+
     pub fn append(&mut self, record: &StepRecord) -> Result<(), RunLogError> {
         let mut line = serde_json::to_string(record).expect("records serialise");
         line.push('\n');
@@ -120,6 +174,11 @@ mod tests {
                 detections: 3,
                 delta: None,
                 own_score: 1.5,
+                found: vec![Detection {
+                    class: ClassId::TRUCK,
+                    confidence: 0.7312,
+                    point: Point3::new(1.0 / 3.0, -2.5, 0.1),
+                }],
             }],
             wait_ms: 1.0,
             compute_ms: 0.1,

@@ -1,6 +1,9 @@
-//! `swarm`: launches the distributed ConvCAO swarm on this host (see `convcao_deploy::swarm`).
+//! `swarm`: launches the distributed ConvCAO swarm on this host and inspects its runs (see
+//! `convcao_deploy::swarm`).
 
+use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
+use convcao_deploy::eval_detector::{self, EvalArgs};
 use convcao_deploy::swarm::config::SwarmFile;
 use convcao_deploy::swarm::launch::{LaunchOptions, launch};
 use convcao_deploy::swarm::process::Binaries;
@@ -23,6 +26,16 @@ enum Command {
     Run(RunArgs),
     /// Print the run's file with every default filled in (a starting point for --config).
     DefaultConfig,
+    /// Recompute every step's J and Δ of a finished run from the detections in its log (DIR/run.jsonl, with
+    /// the [coordinator] section of DIR/swarm.toml) and check them against the logged values, bit for bit.
+    Replay {
+        /// The run directory
+        dir: PathBuf,
+    },
+    /// Measure the detector on simulator frames of world seeds (cities) not used in training: precision,
+    /// recall and mAP@0.5 per class and distance band, confidence calibration; writes DIR/eval.json and a few
+    /// pictures of frames with their detections.
+    EvalDetector(EvalArgs),
 }
 
 #[derive(Args)]
@@ -57,29 +70,20 @@ struct RunArgs {
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
-        .with_writer(std::io::stderr)
-        .init();
-    let result = match Cli::parse().command {
+    convcao_proto::process::main_with("swarm", "warn", || match Cli::parse().command {
         Command::Run(args) => run(args),
         Command::DefaultConfig => {
             print!("{}", SwarmFile::default().to_toml());
             Ok(())
         }
-    };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("swarm: {e}");
-            ExitCode::FAILURE
-        }
-    }
+        Command::Replay { dir } => replay(&dir),
+        Command::EvalDetector(args) => eval_detector::run(&args),
+    })
 }
 
-fn run(args: RunArgs) -> Result<(), String> {
+fn run(args: RunArgs) -> anyhow::Result<()> {
     let mut file = match &args.config {
-        Some(p) => SwarmFile::load(p).map_err(|e| e.to_string())?,
+        Some(p) => SwarmFile::load(p)?,
         None => SwarmFile::default(),
     };
     if let Some(v) = args.uavs {
@@ -97,16 +101,18 @@ fn run(args: RunArgs) -> Result<(), String> {
     if let Some(v) = args.router {
         file.zenoh.router = v;
     }
+    // Refused before any process starts, with the field named.
+    file.validate().context("invalid run file")?;
     // The model path is relative to the directory the swarm was started from; the processes get it absolute.
     if file.detector.model.is_relative() {
-        file.detector.model = std::env::current_dir().map_err(|e| e.to_string())?.join(&file.detector.model);
+        file.detector.model = std::env::current_dir()?.join(&file.detector.model);
     }
     let bins = match &args.bin_dir {
         Some(d) => Binaries::in_dir(d)?,
         None => Binaries::beside_current_exe()?,
     };
     let out = args.out.clone();
-    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().map_err(|e| e.to_string())?;
+    let runtime = convcao_proto::process::runtime(2)?;
     let summary = runtime.block_on(launch(LaunchOptions { file, out: args.out, bins, progress: !args.quiet }))?;
     println!(
         "{} steps with {} UAVs on area #{}: J from {:.2} (first 5 steps) to {:.2} (last 50), {:.1} steps/s, \
@@ -121,4 +127,21 @@ fn run(args: RunArgs) -> Result<(), String> {
     );
     println!("results in {}: summary.json, run.jsonl, j.png, trajectories.png, views/", out.display());
     Ok(())
+}
+
+fn replay(dir: &std::path::Path) -> anyhow::Result<()> {
+    let report = convcao_deploy::replay::replay_dir(dir)?;
+    if report.matched() {
+        println!(
+            "replayed {} steps of {}: J and all {} Δ values matched the log, bit for bit",
+            report.steps,
+            dir.display(),
+            report.deltas
+        );
+        return Ok(());
+    }
+    for m in report.mismatches.iter().take(20) {
+        println!("step {}: {} logged {} but replays as {}", m.step, m.what, m.logged, m.replayed);
+    }
+    anyhow::bail!("{} of {} steps' values did not match the log", report.mismatches.len(), report.steps)
 }

@@ -87,6 +87,15 @@ pub fn field_error(field: &str, reason: impl Into<String>) -> ConfigError {
     ConfigError::Field { field: field.into(), reason: reason.into() }
 }
 
+/// Refuses a number that is not finite or lies outside `[lo, hi]`, naming the field.
+pub fn check_range(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(())
+    } else {
+        Err(field_error(field, format!("{value} is outside {lo}..={hi}")))
+    }
+}
+
 /// Reads a TOML file into `T` (a process's view of the file).
 pub fn load<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
     let text = std::fs::read_to_string(path)
@@ -173,6 +182,10 @@ mod tests {
         assert!(c.validate().unwrap_err().to_string().starts_with("run.area"));
         let c: Common = parse("[timeouts]\ndelta_ms = 100\n").unwrap();
         assert!(c.validate().unwrap_err().to_string().contains("detections_ms < delta_ms"));
+        assert!(check_range("a.b", 0.5, 0.0, 1.0).is_ok());
+        for bad in [-0.1, 1.1, f64::NAN, f64::INFINITY] {
+            assert!(check_range("a.b", bad, 0.0, 1.0).unwrap_err().to_string().starts_with("a.b: "), "{bad}");
+        }
         let c: Common = parse("[run]\nname = \"a/b\"\n").unwrap();
         assert!(c.validate().unwrap_err().to_string().starts_with("run.name"));
     }

@@ -19,7 +19,7 @@ pub mod messages;
 pub mod refusals;
 pub mod validate;
 
-pub use area::{AreaError, OperationalArea};
+pub use area::{AreaError, OperationalArea, paper_area, paper_areas};
 pub use classes::ClassId;
 pub use codec::{DecodeError, Message, MessageKind, PROTOCOL_VERSION, decode, encode};
 pub use geometry::{MonitorPose, Point3, UavId, wrap_angle};
@@ -30,3 +30,5 @@ pub use validate::{Validate, ValidationError};
 pub mod config;
 #[cfg(feature = "net")]
 pub mod net;
+#[cfg(feature = "process")]
+pub mod process;

@@ -103,9 +103,8 @@ fn oversized_payloads_are_refused_before_decoding() {
     // Within the byte limit but over the item limit.
     r.detections.truncate(MAX_DETECTIONS + 1);
     let bytes = encode(&r);
-    if bytes.len() <= DetectionReport::MAX_BYTES {
-        assert!(matches!(decode::<DetectionReport>(&bytes), Err(DecodeError::Invalid(_))));
-    }
+    assert!(bytes.len() <= DetectionReport::MAX_BYTES, "the item limit is the one tested here");
+    assert!(matches!(decode::<DetectionReport>(&bytes), Err(DecodeError::Invalid(_))));
 }
 
 #[test]

@@ -24,12 +24,18 @@ fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
 }
 
-async fn next_tick(
-    ticks: &zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
-) -> Tick {
-    let sample =
-        tokio::time::timeout(Duration::from_secs(20), ticks.recv_async()).await.expect("a tick in time").unwrap();
-    decode::<Tick>(&sample.payload().to_bytes()).expect("a valid tick")
+type Samples = zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>;
+
+/// Every wait of this test is bounded: a regression fails it instead of hanging it.
+const WAIT: Duration = Duration::from_secs(20);
+
+/// The next message on `subscriber`, decoded, or a failure naming `what` after [`WAIT`].
+async fn next<M: convcao_proto::Message>(subscriber: &Samples, what: &str) -> M {
+    let sample = tokio::time::timeout(WAIT, subscriber.recv_async())
+        .await
+        .unwrap_or_else(|_| panic!("no {what} within {WAIT:?}"))
+        .unwrap();
+    decode::<M>(&sample.payload().to_bytes()).unwrap_or_else(|e| panic!("an invalid {what}: {e}"))
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -55,7 +61,9 @@ async fn serves_a_uav_in_lockstep_and_refuses_bad_commands() {
 
     // Ask for a UAV until the server counts it live (the request may race the connection).
     let spawn = encode(&SpawnRequest { uav: me, slot: Some(2), start: None });
+    let asked = std::time::Instant::now();
     let tick = loop {
+        assert!(asked.elapsed() < WAIT, "the server never counted the UAV live");
         session.put(keys.spawn(me), spawn.clone()).await.unwrap();
         if let Ok(Ok(sample)) = tokio::time::timeout(Duration::from_millis(500), ticks.recv_async()).await {
             let tick = decode::<Tick>(&sample.payload().to_bytes()).unwrap();
@@ -65,7 +73,7 @@ async fn serves_a_uav_in_lockstep_and_refuses_bad_commands() {
         }
     };
     let frame = loop {
-        let f = decode::<SensorFrame>(&frames.recv_async().await.unwrap().payload().to_bytes()).unwrap();
+        let f: SensorFrame = next(&frames, "frame").await;
         if f.step == tick.step {
             break f;
         }
@@ -73,7 +81,7 @@ async fn serves_a_uav_in_lockstep_and_refuses_bad_commands() {
     assert_eq!((frame.uav, frame.intrinsics.width, frame.intrinsics.height), (me, 64, 48));
     assert!(frame.depth.iter().any(|d| *d > 0.0));
     let state = loop {
-        let s = decode::<UavState>(&states.recv_async().await.unwrap().payload().to_bytes()).unwrap();
+        let s: UavState = next(&states, "state").await;
         if s.step == tick.step {
             break s;
         }
@@ -103,11 +111,11 @@ async fn serves_a_uav_in_lockstep_and_refuses_bad_commands() {
 
     let target = MonitorPose::new(state.pose.x + 2.0, state.pose.y, state.pose.yaw + 0.1);
     session.put(keys.command(me), command(me, target)).await.unwrap();
-    let next = next_tick(&ticks).await;
-    assert_eq!(next.step, tick.step + 1);
+    let after: Tick = next(&ticks, "tick").await;
+    assert_eq!(after.step, tick.step + 1);
     let moved = loop {
-        let s = decode::<UavState>(&states.recv_async().await.unwrap().payload().to_bytes()).unwrap();
-        if s.step == next.step {
+        let s: UavState = next(&states, "state").await;
+        if s.step == after.step {
             break s;
         }
     };
@@ -116,13 +124,17 @@ async fn serves_a_uav_in_lockstep_and_refuses_bad_commands() {
     // Stop it as Ctrl-C would and read its summary.
     let mut child = server.0.take().unwrap();
     Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
-    let output = tokio::task::spawn_blocking(move || {
-        let _ = child.wait();
-        let mut out = String::new();
-        std::io::Read::read_to_string(child.stdout.as_mut().unwrap(), &mut out).unwrap();
-        out
-    })
+    let output = tokio::time::timeout(
+        WAIT,
+        tokio::task::spawn_blocking(move || {
+            let _ = child.wait();
+            let mut out = String::new();
+            std::io::Read::read_to_string(child.stdout.as_mut().unwrap(), &mut out).unwrap();
+            out
+        }),
+    )
     .await
+    .expect("the server stops on SIGINT")
     .unwrap();
     let summary: serde_json::Value = serde_json::from_str(&output).expect("a JSON summary on stdout");
     let rejected = &summary["rejected"];

@@ -1,6 +1,7 @@
 //! The harness of the end-to-end tests: a run directory, the run's file, the router (the test process itself,
-//! as the launcher would be) and the real sim-server, coordinator and agent processes, each test on its own
-//! port and run name. The binaries are those cargo built beside the test executable.
+//! as the launcher would be) and the real sim-server, coordinator and agent processes, each test on a port the
+//! system gives it and a run name of its own, so that suites and other programs on the machine never collide.
+//! The binaries are those cargo built beside the test executable.
 
 use convcao_coordinator::runlog::{RunLog, StepRecord};
 use convcao_deploy::swarm::config::SwarmFile;
@@ -19,20 +20,32 @@ pub struct TestSwarm {
 }
 
 impl TestSwarm {
-    /// A fresh run directory, the run's file (defaults, then `tweak`), the router on `port`; no process yet.
-    pub async fn new(name: &str, port: u16, tweak: impl FnOnce(&mut SwarmFile)) -> Self {
+    /// A fresh run directory, the run's file (defaults, then `tweak`), the router on a free port; no process yet.
+    pub async fn new(name: &str, tweak: impl FnOnce(&mut SwarmFile)) -> Self {
         let dir = std::env::temp_dir().join(format!("convcao-e2e-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let mut file = SwarmFile::default();
         file.run.name = name.to_string();
-        file.zenoh.router = format!("tcp/127.0.0.1:{port}");
         tweak(&mut file);
+        let keys = Keys::new(&RunName::new(name).unwrap());
+        // A port is free when the system hands it out; another program may take it before the router binds,
+        // so a failed bind is tried again on a new port.
+        let mut tries = 0;
+        let observer = loop {
+            file.zenoh.router = format!("tcp/127.0.0.1:{}", free_port());
+            match Observer::open(&file.zenoh, &keys, true, false).await {
+                Ok(o) => break o,
+                Err(e) if tries < 5 => {
+                    tries += 1;
+                    eprintln!("router on {}: {e:#}; trying another port", file.zenoh.router);
+                }
+                Err(e) => panic!("no router after {tries} ports: {e:#}"),
+            }
+        };
         file.validate().expect("the test's run file is valid");
         let config = dir.join("swarm.toml");
         std::fs::write(&config, file.to_toml()).unwrap();
-        let keys = Keys::new(&RunName::new(name).unwrap());
-        let observer = Observer::open(&file.zenoh, &keys, true, false).await.expect("router");
         let bins = Binaries::beside_current_exe().expect("the swarm's binaries (cargo test --workspace builds them)");
         let procs = Processes::new(bins, &dir, &config).unwrap();
         Self { dir, file, keys, procs, observer }
@@ -75,6 +88,11 @@ impl TestSwarm {
         let path = self.dir.join("agents").join(format!("agent-{id}.jsonl"));
         std::fs::read_to_string(path).unwrap_or_default().lines().filter_map(|l| serde_json::from_str(l).ok()).collect()
     }
+}
+
+/// A TCP port on loopback that nothing listens on now.
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).expect("a free port").port()
 }
 
 /// Mean of the J of `records[range]`.

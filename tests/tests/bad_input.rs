@@ -57,7 +57,7 @@ fn garbage(rng: &mut ChaCha8Rng, round: u64, uav: UavId) -> Vec<Vec<u8>> {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn garbage_on_every_key_is_refused_and_counted() {
     let steps = 80;
-    let mut swarm = TestSwarm::new("garbage", 17491, |f| {
+    let mut swarm = TestSwarm::new("garbage", |f| {
         f.run.uavs = 4;
         f.run.steps = steps;
         f.run.seed = 2;

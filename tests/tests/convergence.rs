@@ -6,8 +6,8 @@
 use convcao_tests::TestSwarm;
 use std::time::Duration;
 
-async fn fly(port: u16, name: &str) -> Vec<f64> {
-    let mut swarm = TestSwarm::new(name, port, |f| {
+async fn fly(name: &str) -> Vec<f64> {
+    let mut swarm = TestSwarm::new(name, |f| {
         f.run.uavs = 4;
         f.run.steps = 60;
         f.run.area = 1;
@@ -25,10 +25,10 @@ async fn fly(port: u16, name: &str) -> Vec<f64> {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn four_uavs_improve_j_and_the_run_is_reproducible() {
-    let first = fly(17451, "converge-a").await;
+    let first = fly("converge-a").await;
     let (start, end) = (first[..5].iter().sum::<f64>() / 5.0, first[40..].iter().sum::<f64>() / 20.0);
     eprintln!("J: first 5 steps {start:.2}, last 20 steps {end:.2}");
     assert!(end > start * 1.25, "J of the last 20 steps {end:.2} vs the first 5 {start:.2}");
-    let again = fly(17452, "converge-b").await;
+    let again = fly("converge-b").await;
     assert_eq!(first, again, "same seed, same J sequence, bit for bit");
 }

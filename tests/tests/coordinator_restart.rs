@@ -6,7 +6,7 @@ use std::time::Duration;
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_restarted_coordinator_continues_from_its_log() {
     let steps = 120;
-    let mut swarm = TestSwarm::new("restart", 17481, |f| {
+    let mut swarm = TestSwarm::new("restart", |f| {
         f.run.uavs = 3;
         f.run.steps = steps;
     })

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_killed_agent_is_dropped_and_rejoins() {
-    let mut swarm = TestSwarm::new("kill", 17461, |f| {
+    let mut swarm = TestSwarm::new("kill", |f| {
         f.run.uavs = 4;
         f.run.steps = 100_000; // ended by the test
     })
@@ -39,8 +39,11 @@ async fn a_killed_agent_is_dropped_and_rejoins() {
     let worst = records.iter().map(|r| r.wait_ms).fold(0.0, f64::max);
     assert!(worst <= timeout_ms + 250.0, "a step waited {worst:.0} ms, over the {timeout_ms} ms timeout");
     let left = records.iter().find(|r| r.left.contains(&UavId(2))).expect("the log shows agent 2 leaving");
+    assert_eq!(left.step, dropped.step, "the logged leave is the first step without agent 2");
     let joined = records.iter().find(|r| r.step > left.step && r.joined.contains(&UavId(2))).expect("and rejoining");
-    assert!(joined.step <= end.step);
+    // The log's join is the step at which the launcher first saw agent 2 back, and it flew on after it.
+    assert_eq!(joined.step, back.step, "the logged join is the step agent 2 came back in");
+    assert!(records.iter().filter(|r| r.step > joined.step && r.step <= end.step).all(|r| r.members.len() == 4));
     // The restarted agent flew again: it has log lines after its restart with Δ taken.
     let lines = swarm.agent_lines(2);
     assert!(lines.iter().any(|l| l["step"].as_u64() > Some(joined.step) && !l["delta"].is_null()));

@@ -6,7 +6,7 @@ use std::time::Duration;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn agents_launched_mid_run_join() {
-    let mut swarm = TestSwarm::new("scale", 17471, |f| {
+    let mut swarm = TestSwarm::new("scale", |f| {
         f.run.uavs = 2; // the sim-server starts with two
         f.run.steps = 100_000;
         f.run.seed = 3;

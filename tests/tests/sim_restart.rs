@@ -7,7 +7,7 @@ use std::time::Duration;
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_swarm_resumes_after_a_sim_server_restart() {
     let steps = 60;
-    let mut swarm = TestSwarm::new("simrestart", 17501, |f| {
+    let mut swarm = TestSwarm::new("simrestart", |f| {
         f.run.uavs = 3;
         f.run.steps = steps;
     })

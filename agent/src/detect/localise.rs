@@ -32,6 +32,20 @@ impl Default for LocaliseConfig {
     }
 }
 
+impl LocaliseConfig {
+    /// The `[localise]` section's checks; the error names the field.
+    pub fn validate(&self) -> Result<(), convcao_proto::config::ConfigError> {
+        use convcao_proto::config::{check_range, field_error};
+        check_range("localise.inner", self.inner as f64, 0.01, 0.5)?;
+        check_range("localise.max_spread_m", self.max_spread_m, 0.01, 1000.0)?;
+        check_range("localise.max_range_m", self.max_range_m, 0.1, 10_000.0)?;
+        if !(1..=1_000_000).contains(&self.min_pixels) {
+            return Err(field_error("localise.min_pixels", format!("{} is outside 1..=1000000", self.min_pixels)));
+        }
+        Ok(())
+    }
+}
+
 /// Half the depth of an object of the class along a view from above, metres: the surface-to-centre offset.
 fn half_thickness(class: ClassId) -> f64 {
     match class {

@@ -1,13 +1,17 @@
 //! The run's whole TOML file, as the launcher checks it: every process's sections, and nothing else (a
 //! misspelt section is refused here, where the processes, which read only their own sections, would not see it).
+//! The launcher validates each process's view of the file with that process's own checks, so a file the
+//! launcher accepts is one every process accepts.
 
+use convcao_agent::AgentFile;
 use convcao_agent::detect::DetectorConfig;
 use convcao_agent::detect::localise::LocaliseConfig;
 use convcao_agent::{CaoParams, ConstraintConfig};
-use convcao_coordinator::ContributionConfig;
+use convcao_coordinator::{ContributionConfig, CoordinatorFile};
 use convcao_proto::config::{self, Common, ConfigError, RunSection, TimeoutSection, ZenohSection, field_error};
 use convcao_sim::camera::CameraSpec;
-use convcao_sim::server::WorldSection;
+use convcao_sim::config::SimFile;
+use convcao_sim::lockstep::WorldSection;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -35,14 +39,34 @@ impl SwarmFile {
         Common { run: self.run.clone(), zenoh: self.zenoh.clone(), timeouts: self.timeouts }
     }
 
-    /// Every section's own checks; the error names the field.
+    /// Every section's own checks, by the process that owns it; the error names the field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        self.common().validate()?;
-        self.camera.validate().map_err(|e| field_error(&format!("camera.{}", e.field), e.reason))?;
-        self.algorithm.validate().map_err(|e| field_error(&format!("algorithm.{}", e.field), e.reason))?;
-        self.detector.validate().map_err(|e| field_error("detector", e.to_string()))?;
+        self.sim_view().validate()?;
+        self.coordinator_view().validate()?;
+        self.agent_view().validate()?;
         self.detector.resolve_spec().map_err(|e| field_error("detector.model", e.to_string()))?;
         Ok(())
+    }
+
+    /// What the sim-server reads of the file.
+    pub fn sim_view(&self) -> SimFile {
+        SimFile { common: self.common(), camera: self.camera, sim: self.sim }
+    }
+
+    /// What the coordinator reads of the file.
+    pub fn coordinator_view(&self) -> CoordinatorFile {
+        CoordinatorFile { common: self.common(), coordinator: self.coordinator }
+    }
+
+    /// What every agent reads of the file.
+    pub fn agent_view(&self) -> AgentFile {
+        AgentFile {
+            common: self.common(),
+            algorithm: self.algorithm,
+            constraints: self.constraints,
+            detector: self.detector.clone(),
+            localise: self.localise,
+        }
     }
 
     /// The file as TOML, as the processes of the run will read it.
@@ -74,5 +98,20 @@ mod tests {
         assert!(f.validate().unwrap_err().to_string().starts_with("camera.width"), "{:?}", f.validate());
         let f: SwarmFile = config::parse("[algorithm]\nwindow = 0\n").unwrap();
         assert!(f.validate().unwrap_err().to_string().starts_with("algorithm."));
+        // Every process's section is checked here too, not only the shared ones.
+        for (text, field) in [
+            ("[coordinator.score]\nmatch_radius_m = -1.0\n", "coordinator.score.match_radius_m"),
+            (
+                "[coordinator.delta]\nmode = \"norm_divided\"\nyaw_weight_m_per_rad = 20.0\nepsilon = 0.0\n",
+                "coordinator.delta.epsilon",
+            ),
+            ("[constraints]\narea_margin_m = -2.0\n", "constraints.area_margin_m"),
+            ("[localise]\nmax_range_m = 0.0\n", "localise.max_range_m"),
+            ("[sim]\nwarmup_steps = 999999\n", "sim.warmup_steps"),
+        ] {
+            let f: SwarmFile = config::parse(text).unwrap();
+            let e = f.validate().unwrap_err().to_string();
+            assert!(e.starts_with(field), "{text:?} gave {e:?}");
+        }
     }
 }

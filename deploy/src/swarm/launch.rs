@@ -7,11 +7,12 @@ use crate::swarm::observer::Observer;
 use crate::swarm::pictures;
 use crate::swarm::process::{Binaries, Processes};
 use crate::swarm::summary::{Summary, summarise};
+use anyhow::{Context, bail};
 use convcao_agent::detect::{Detector, OnnxDetector};
 use convcao_coordinator::runlog::{RunLog, StepRecord};
 use convcao_proto::keys::{Keys, RunName};
 use convcao_proto::{MonitorPose, UavId};
-use convcao_sim::city::{City, operational_areas};
+use convcao_sim::city::City;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -25,19 +26,19 @@ pub struct LaunchOptions {
 }
 
 /// Runs the swarm to its last step; returns its summary (also written to `out/summary.json`).
-pub async fn launch(opts: LaunchOptions) -> Result<Summary, String> {
+pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
     let LaunchOptions { file, out, bins, progress } = opts;
-    file.validate().map_err(|e| e.to_string())?;
+    file.validate().context("invalid run file")?;
     if out.join("run.jsonl").exists() {
-        return Err(format!("{} already holds a run (run.jsonl): choose another --out, or remove it", out.display()));
+        bail!("{} already holds a run (run.jsonl): choose another --out, or remove it", out.display());
     }
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let config_path = out.join("swarm.toml");
-    std::fs::write(&config_path, file.to_toml()).map_err(|e| format!("{}: {e}", config_path.display()))?;
-    let keys = Keys::new(&RunName::new(&file.run.name).map_err(|e| e.to_string())?);
+    std::fs::write(&config_path, file.to_toml()).with_context(|| format!("cannot write {}", config_path.display()))?;
+    let keys = Keys::new(&RunName::new(&file.run.name)?);
     let mut observer = Observer::open(&file.zenoh, &keys, true, true).await?;
-    let mut procs = Processes::new(bins, &out, &config_path).map_err(|e| e.to_string())?;
-    let start = |r: std::io::Result<()>, what: &str| r.map_err(|e| format!("cannot start {what}: {e}"));
+    let mut procs = Processes::new(bins, &out, &config_path).context("cannot prepare the run directory")?;
+    let start = |r: std::io::Result<()>, what: &str| r.with_context(|| format!("cannot start {what}"));
     start(procs.start_sim(), "the sim-server")?;
     start(procs.start_coordinator(), "the coordinator")?;
     for id in 0..file.run.uavs {
@@ -59,7 +60,7 @@ pub async fn launch(opts: LaunchOptions) -> Result<Summary, String> {
     tokio::pin!(ctrl_c);
     let outcome: Result<(), String> = loop {
         tokio::select! {
-            _ = &mut ctrl_c => break Err("interrupted (Ctrl-C): the swarm was stopped".into()),
+            _ = &mut ctrl_c => break Err("interrupted (Ctrl-C): the swarm was stopped".to_string()),
             seen = observer.next_step(Duration::from_millis(250)) => {
                 if let Some(s) = seen {
                     first.get_or_insert(s.at);
@@ -99,20 +100,20 @@ pub async fn launch(opts: LaunchOptions) -> Result<Summary, String> {
     let frames = observer.last_frames();
     let _ = observer.session.close().await;
     // Whatever ran is summarised and drawn, an interrupted or failed run included.
-    let (_, records) = RunLog::open(&out.join("run.jsonl")).map_err(|e| e.to_string())?;
+    let (_, records) = RunLog::open(&out.join("run.jsonl"))?;
     if records.is_empty() {
-        outcome?;
-        return Err("the coordinator logged no step".into());
+        outcome.map_err(anyhow::Error::msg)?;
+        bail!("the coordinator logged no step; see the logs in {}", out.join("logs").display());
     }
     let steps_per_s = match (first, last) {
         (Some(a), Some(b)) if records.len() > 1 && b > a => (records.len() - 1) as f64 / (b - a).as_secs_f64(),
         _ => 0.0,
     };
     let summary = summarise(&records, &out.join("agents"), &file.run, steps_per_s);
-    let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
-    std::fs::write(out.join("summary.json"), json + "\n").map_err(|e| e.to_string())?;
-    draw_pictures(&file, &out, &records, &frames)?;
-    outcome.map(|()| summary).map_err(|e| format!("{e}; what ran is summarised in {}", out.display()))
+    let json = serde_json::to_string_pretty(&summary)?;
+    std::fs::write(out.join("summary.json"), json + "\n").context("cannot write summary.json")?;
+    draw_pictures(&file, &out, &records, &frames).context("cannot draw the run's pictures")?;
+    outcome.map(|()| summary).map_err(|e| anyhow::anyhow!("{e}; what ran is summarised in {}", out.display()))
 }
 
 /// The last step in the run log, if any.
@@ -134,10 +135,10 @@ fn draw_pictures(
     out: &Path,
     records: &[StepRecord],
     frames: &BTreeMap<UavId, convcao_proto::messages::SensorFrame>,
-) -> Result<(), String> {
+) -> anyhow::Result<()> {
     let save = |c: convcao_sim::image_io::Canvas, name: &str| {
         let path = out.join(name);
-        c.save_png(&path).map_err(|e| format!("{}: {e}", path.display()))
+        c.save_png(&path).with_context(|| format!("cannot write {}", path.display()))
     };
     save(pictures::j_chart(records), "j.png")?;
     let mut tracks: BTreeMap<UavId, Vec<MonitorPose>> = BTreeMap::new();
@@ -155,14 +156,14 @@ fn draw_pictures(
         .collect();
     let area_index = file.run.area as usize - 1;
     let city = City::generate(file.run.seed);
-    let area = &operational_areas()[area_index];
+    let area = &convcao_proto::paper_areas()[area_index];
     save(pictures::trajectories(&city, area, area_index, &tracks, &finals), "trajectories.png")?;
     // Each UAV's last view with what its detector sees in it, as the agents ran it.
-    std::fs::create_dir_all(out.join("views")).map_err(|e| e.to_string())?;
-    let mut detector = OnnxDetector::load(&file.detector).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(out.join("views"))?;
+    let mut detector = OnnxDetector::load(&file.detector)?;
     for (uav, f) in frames {
-        let boxes = detector.detect(&f.rgb, f.intrinsics.width, f.intrinsics.height).map_err(|e| e.to_string())?;
-        let picture = convcao_agent::picture::draw(&f.rgb, f.intrinsics.width, f.intrinsics.height, &boxes, 2);
+        let boxes = detector.detect(&f.rgb, f.intrinsics.width, f.intrinsics.height)?;
+        let picture = crate::draw::detections(&f.rgb, f.intrinsics.width, f.intrinsics.height, &boxes, 2);
         save(picture, &format!("views/uav-{}.png", uav.0))?;
     }
     Ok(())

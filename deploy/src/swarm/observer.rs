@@ -1,6 +1,7 @@
 //! The launcher's own Zenoh session: the run's router (every process connects to it), which also watches the
 //! coordinator's Δ messages for progress and keeps each UAV's latest frame for the final pictures.
 
+use anyhow::Context;
 use convcao_proto::config::ZenohSection;
 use convcao_proto::keys::Keys;
 use convcao_proto::messages::{SensorFrame, StepContributions};
@@ -22,17 +23,18 @@ pub struct StepSeen {
 
 pub struct Observer {
     pub session: zenoh::Session,
-    steps: mpsc::UnboundedReceiver<StepSeen>,
+    steps: mpsc::Receiver<StepSeen>,
     frames: Arc<Mutex<BTreeMap<UavId, SensorFrame>>>,
     _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
 }
 
 impl Observer {
     /// Opens the router on `[zenoh] router` (`as_router`), or joins an existing one as a client.
-    pub async fn open(z: &ZenohSection, keys: &Keys, as_router: bool, keep_frames: bool) -> Result<Self, String> {
+    pub async fn open(z: &ZenohSection, keys: &Keys, as_router: bool, keep_frames: bool) -> anyhow::Result<Self> {
         let net = if as_router { NetConfig::router_of(z) } else { NetConfig::client_of(z) };
-        let session = net.open().await.map_err(|e| format!("cannot open the run's router on {}: {e}", z.router))?;
-        let (tx, steps) = mpsc::unbounded_channel();
+        let session = net.open().await.with_context(|| format!("cannot open the run's router on {}", z.router))?;
+        // Progress only: when the launcher falls behind, a dropped step shows as a jump of the bar.
+        let (tx, steps) = mpsc::channel(4096);
         let mut subscribers = Vec::new();
         subscribers.push(
             session
@@ -41,11 +43,11 @@ impl Observer {
                     // Untrusted like any message: what does not decode is not progress.
                     if let Ok(c) = decode::<StepContributions>(&s.payload().to_bytes()) {
                         let uavs = c.contributions.iter().map(|c| c.uav).collect();
-                        let _ = tx.send(StepSeen { step: c.step, j: c.score, uavs, at: Instant::now() });
+                        let _ = tx.try_send(StepSeen { step: c.step, j: c.score, uavs, at: Instant::now() });
                     }
                 })
                 .await
-                .map_err(|e| e.to_string())?,
+                .map_err(|e| anyhow::anyhow!("cannot subscribe to the Δ messages: {e}"))?,
         );
         let frames: Arc<Mutex<BTreeMap<UavId, SensorFrame>>> = Arc::default();
         if keep_frames {
@@ -59,7 +61,7 @@ impl Observer {
                         }
                     })
                     .await
-                    .map_err(|e| e.to_string())?,
+                    .map_err(|e| anyhow::anyhow!("cannot subscribe to the frames: {e}"))?,
             );
         }
         Ok(Self { session, steps, frames, _subscribers: subscribers })

@@ -16,14 +16,14 @@ pub struct Binaries {
 
 impl Binaries {
     /// The binaries in `dir` (a cargo profile directory such as `target/release`).
-    pub fn in_dir(dir: &Path) -> Result<Self, String> {
+    pub fn in_dir(dir: &Path) -> anyhow::Result<Self> {
         let b = Self { sim: dir.join("sim-server"), coordinator: dir.join("coordinator"), agent: dir.join("agent") };
         for p in [&b.sim, &b.coordinator, &b.agent] {
             if !p.is_file() {
-                return Err(format!(
+                anyhow::bail!(
                     "{} is missing: build the swarm with `cargo build --release --bins` (deploy/scripts/swarm.sh does)",
                     p.display()
-                ));
+                );
             }
         }
         Ok(b)
@@ -31,10 +31,13 @@ impl Binaries {
 
     /// Beside the running executable, or in the profile directory above it (test executables live in
     /// `target/<profile>/deps`).
-    pub fn beside_current_exe() -> Result<Self, String> {
-        let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-        let dir = exe.parent().ok_or("the executable has no directory")?;
-        Self::in_dir(dir).or_else(|e| dir.parent().map_or(Err(e.clone()), |up| Self::in_dir(up).map_err(|_| e)))
+    pub fn beside_current_exe() -> anyhow::Result<Self> {
+        let exe = std::env::current_exe()?;
+        let dir = exe.parent().ok_or_else(|| anyhow::anyhow!("the executable has no directory"))?;
+        Self::in_dir(dir).or_else(|e| match dir.parent() {
+            Some(up) => Self::in_dir(up).map_err(|_| e),
+            None => Err(e),
+        })
     }
 }
 

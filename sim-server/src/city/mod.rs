@@ -5,10 +5,8 @@
 //! Frame: x east, y north, z up, metres. Road centrelines run along x = k·80 m and y = k·80 m, |k| ≤ 4;
 //! the roundabout sits at the origin.
 
-mod areas;
 mod ground;
 
-pub use areas::{AREA_TARGETS_M2, operational_areas};
 pub use ground::Surface;
 pub(crate) use ground::noise;
 
@@ -105,7 +103,7 @@ impl City {
         }
         street_trees(&mut rng, &mut solids);
         tree(&mut solids, 0.0, 0.0, 1.4); // the roundabout's island
-        Self { seed, blocks, solids, parking_spots, areas: operational_areas() }
+        Self { seed, blocks, solids, parking_spots, areas: convcao_proto::paper_areas() }
     }
 
     /// The block containing (x, y), if any.

@@ -1,196 +1,92 @@
-//! `agent run`: one UAV of the swarm on Zenoh. Per step k it takes its sensor frame, detects and localises,
-//! publishes its detections with its pose, waits for its Δ_i(k), runs Algorithm 2 within its constraints and
-//! commands its next pose. It holds its pose when its Δ is late, waits (re-asking for its UAV) while the
-//! sim-server is away, starts its history afresh when the sim-server restarts, and drops and counts every
-//! message it cannot trust.
+//! `agent run`: the agent node (`convcao_agent::node`) on Zenoh. It forwards the UAV's frames and the
+//! coordinator's Δ into a bounded inbox, publishes what the node returns, keeps the clock (Δ timeout, re-asking
+//! for its UAV while the sim-server is away) and appends the node's log lines to `--log`.
 
+use anyhow::Context;
 use clap::Args;
-use convcao_agent::detect::localise::{LocaliseConfig, localise};
-use convcao_agent::detect::{Detector, DetectorConfig, OnnxDetector};
-use convcao_agent::{Cao, CaoParams, ConstraintConfig, Constraints, ObstacleMap};
-use convcao_proto::config::{self, Common, field_error};
+use convcao_agent::detect::OnnxDetector;
+use convcao_agent::{AgentFile, AgentNode, FrameOutcome, StepLine};
 use convcao_proto::keys::{Keys, Role, RunName};
-use convcao_proto::messages::{
-    Detection, DetectionReport, MAX_DETECTIONS, PoseCommand, SensorFrame, SpawnRequest, StepContributions,
-};
-use convcao_proto::net::NetConfig;
-use convcao_proto::{Message, MonitorPose, Point3, Refusals, UavId, camera, encode};
-use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use convcao_proto::messages::{SensorFrame, SpawnRequest, StepContributions};
+use convcao_proto::net::publish;
+use convcao_proto::process::{Inbox, RunFileArgs, forward_samples, open_session, runtime};
+use convcao_proto::{Message, UavId, encode};
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
-use tokio::sync::mpsc;
 use tracing::{info, warn};
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
     /// This agent's UAV id (0..=65534); a restarted agent with the same id takes its UAV back
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=0xFFFE))]
     id: u32,
-    /// The run's TOML file ([run], [zenoh], [timeouts], [algorithm], [constraints], [detector], [localise])
-    #[arg(long)]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    file: RunFileArgs,
     /// Per-step log of this agent (JSON lines), appended
     #[arg(long)]
     log: Option<PathBuf>,
-    /// Router endpoint, overriding [zenoh] router
-    #[arg(long)]
-    router: Option<String>,
-}
-
-/// The agent's view of the run's file.
-#[derive(Debug, Default, Deserialize)]
-#[serde(default)]
-pub struct AgentFile {
-    #[serde(flatten)]
-    pub common: Common,
-    pub algorithm: CaoParams,
-    pub constraints: ConstraintConfig,
-    pub detector: DetectorConfig,
-    pub localise: LocaliseConfig,
-}
-
-/// One line of the agent's log.
-#[derive(Debug, Serialize)]
-struct StepLine {
-    uav: UavId,
-    step: u64,
-    pose: MonitorPose,
-    detections: usize,
-    detect_ms: f64,
-    /// From publishing the detections to receiving Δ(k), milliseconds; `None` when Δ did not come.
-    delta_latency_ms: Option<f64>,
-    delta: Option<f64>,
-    held: bool,
-    target: MonitorPose,
-    rejected: BTreeMap<String, u64>,
 }
 
 enum Event {
-    Frame(Vec<u8>),
-    Contributions(Vec<u8>),
+    Frame(String, Vec<u8>),
+    Contributions(String, Vec<u8>),
 }
 
-pub fn run(args: &RunArgs) -> Result<(), String> {
-    let mut file: AgentFile = match &args.config {
-        Some(path) => config::load(path).map_err(|e| e.to_string())?,
-        None => AgentFile::default(),
+/// Re-asking is harmless (the sim-server keeps an existing UAV), so a restarted server gets its swarm back
+/// within about two seconds.
+const RESPAWN_AFTER: Duration = Duration::from_secs(2);
+
+pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    let file: AgentFile = args.file.load()?;
+    let uav = UavId(args.id);
+    let detector = OnnxDetector::load(&file.detector).context("cannot load the detector")?;
+    let node = AgentNode::new(uav, &file, detector)?;
+    let log = match &args.log {
+        Some(p) => Some(
+            std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(p)
+                .with_context(|| format!("cannot open the agent log {}", p.display()))?,
+        ),
+        None => None,
     };
-    if let Some(r) = &args.router {
-        file.common.zenoh.router = r.clone();
-    }
-    file.common.validate().map_err(|e| e.to_string())?;
-    file.algorithm.validate().map_err(|e| e.to_string())?;
-    file.detector.validate().map_err(|e| e.to_string())?;
-    if args.id > 0xFFFE {
-        return Err(field_error("--id", format!("{} is outside 0..=65534", args.id)).to_string());
-    }
-    let detector = OnnxDetector::load(&file.detector).map_err(|e| e.to_string())?;
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(1)
-        .enable_all()
-        .build()
-        .map_err(|e| e.to_string())?;
-    runtime.block_on(async {
-        let session = NetConfig::client_of(&file.common.zenoh).open().await.map_err(|e| e.to_string())?;
-        let result = Agent::new(UavId(args.id), &file, detector, args.log.clone())?.fly(&session).await;
+    let keys = Keys::new(&RunName::new(&file.common.run.name)?);
+    let delta_timeout = Duration::from_millis(file.common.timeouts.delta_ms);
+    runtime(1)?.block_on(async {
+        let session = open_session(&file.common.zenoh).await?;
+        let shell = Shell { node, keys, delta_timeout, log };
+        let result = shell.fly(&session).await;
         let _ = session.close().await;
         result
     })
 }
 
-struct Agent {
-    uav: UavId,
+struct Shell {
+    node: AgentNode<OnnxDetector>,
     keys: Keys,
-    steps: u64,
-    seed: u64,
-    params: CaoParams,
-    area: convcao_proto::OperationalArea,
-    constraint_config: ConstraintConfig,
-    localise_config: LocaliseConfig,
     delta_timeout: Duration,
-    respawn_after: Duration,
-    detector: OnnxDetector,
-    cao: Cao,
-    obstacles: ObstacleMap,
-    others: Vec<MonitorPose>,
-    last_step: Option<u64>,
-    rejected: Refusals,
     log: Option<std::fs::File>,
 }
 
-/// The agent's own random stream: the run's seed mixed with its id.
-fn agent_seed(run_seed: u64, uav: UavId) -> u64 {
-    run_seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(uav.0 as u64 + 1)
-}
-
-impl Agent {
-    fn new(uav: UavId, file: &AgentFile, detector: OnnxDetector, log: Option<PathBuf>) -> Result<Self, String> {
-        let run = RunName::new(&file.common.run.name).map_err(|e| e.to_string())?;
-        let log = match log {
-            Some(p) => Some(
-                std::fs::OpenOptions::new()
-                    .create(true)
-                    .append(true)
-                    .open(&p)
-                    .map_err(|e| format!("{}: {e}", p.display()))?,
-            ),
-            None => None,
-        };
-        let seed = agent_seed(file.common.run.seed, uav);
-        let t = file.common.timeouts;
-        Ok(Self {
-            uav,
-            keys: Keys::new(&run),
-            steps: file.common.run.steps,
-            seed,
-            params: file.algorithm,
-            area: convcao_sim::city::operational_areas()[file.common.run.area as usize - 1].clone(),
-            constraint_config: file.constraints,
-            localise_config: file.localise,
-            delta_timeout: Duration::from_millis(t.delta_ms),
-            // Re-asking is harmless (the sim-server keeps an existing UAV), so a restarted server gets its
-            // swarm back within about two seconds.
-            respawn_after: Duration::from_secs(2),
-            detector,
-            cao: Cao::new(file.algorithm, seed).map_err(|e| e.to_string())?,
-            obstacles: ObstacleMap::new(),
-            others: Vec::new(),
-            last_step: None,
-            rejected: Refusals::default(),
-            log,
-        })
-    }
-
-    fn reject(&mut self, what: &str, reason: &str) {
-        self.rejected.refuse(what, &self.keys.frame(self.uav), reason);
-    }
-
-    fn decoded<M: Message>(&mut self, what: &str, key: &str, bytes: &[u8]) -> Option<M> {
-        self.rejected.decode(what, key, bytes)
-    }
-
-    async fn fly(mut self, session: &zenoh::Session) -> Result<(), String> {
-        let z = |e: zenoh::Error| e.to_string();
-        let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
-        let forward = |make: fn(Vec<u8>) -> Event| {
-            let tx = tx.clone();
-            move |s: zenoh::sample::Sample| {
-                let _ = tx.send(make(s.payload().to_bytes().into_owned()));
-            }
-        };
-        let _frames =
-            session.declare_subscriber(self.keys.frame(self.uav)).callback(forward(Event::Frame)).await.map_err(z)?;
-        let _deltas = session
-            .declare_subscriber(self.keys.contributions())
-            .callback(forward(Event::Contributions))
+impl Shell {
+    async fn fly(mut self, session: &zenoh::Session) -> anyhow::Result<()> {
+        let uav = self.node.uav();
+        // A few frames of slack: the lockstep sends one frame and one Δ per step.
+        let mut inbox = Inbox::<Event>::new(64, 8 * SensorFrame::MAX_BYTES, SensorFrame::MAX_BYTES);
+        let _frames = forward_samples(session, self.keys.frame(uav), &inbox.sender(), Event::Frame).await?;
+        let _deltas =
+            forward_samples(session, self.keys.contributions(), &inbox.sender(), Event::Contributions).await?;
+        let _token = session
+            .liveliness()
+            .declare_token(self.keys.alive(Role::Agent, uav.0))
             .await
-            .map_err(z)?;
-        let _token = session.liveliness().declare_token(self.keys.alive(Role::Agent, self.uav.0)).await.map_err(z)?;
-        let spawn = encode(&SpawnRequest { uav: self.uav, slot: None, start: None });
-        convcao_proto::net::publish(session, self.keys.spawn(self.uav), spawn.clone()).await.map_err(z)?;
-        info!(uav = %self.uav, "asked for its UAV");
+            .map_err(|e| anyhow::anyhow!("cannot declare the liveliness token: {e}"))?;
+        let spawn = encode(&SpawnRequest { uav, slot: None, start: None });
+        let z = |e: zenoh::Error| anyhow::anyhow!("cannot publish: {e}");
+        publish(session, self.keys.spawn(uav), spawn.clone()).await.map_err(z)?;
+        info!(%uav, "asked for its UAV");
         let stop = convcao_proto::net::shutdown_signal();
         tokio::pin!(stop);
         let mut last_frame = Instant::now();
@@ -201,16 +97,16 @@ impl Agent {
                 None => tokio::select! {
                     _ = &mut stop => return Ok(()),
                     _ = tokio::time::sleep(Duration::from_secs(1)) => {
-                        if self.last_step.is_none() || last_frame.elapsed() > self.respawn_after {
+                        if self.node.last_step().is_none() || last_frame.elapsed() > RESPAWN_AFTER {
                             // No sim-server yet, or it went away: ask again (a restarted server needs it).
-                            convcao_proto::net::publish(session, self.keys.spawn(self.uav), spawn.clone()).await.map_err(z)?;
+                            publish(session, self.keys.spawn(uav), spawn.clone()).await.map_err(z)?;
                         }
                         continue;
                     }
-                    event = rx.recv() => match event {
+                    event = inbox.recv() => match event {
                         None => return Ok(()),
-                        Some(Event::Contributions(_)) => continue, // for a step this agent is not in
-                        Some(Event::Frame(bytes)) => match self.frame(&bytes) {
+                        Some(Event::Contributions(..)) => continue, // for a step this agent is not in
+                        Some(Event::Frame(key, bytes)) => match self.decode::<SensorFrame>(&inbox, &key, &bytes) {
                             Some(f) => f,
                             None => continue,
                         },
@@ -218,149 +114,68 @@ impl Agent {
                 },
             };
             last_frame = Instant::now();
-            if frame.step >= self.steps {
-                info!(uav = %self.uav, step = frame.step, "the run is over");
-                return Ok(());
-            }
-            if self.last_step.is_some_and(|s| frame.step <= s) {
-                warn!(uav = %self.uav, step = frame.step, "the sim-server restarted: starting afresh");
-                self.cao = Cao::new(self.params, self.seed).map_err(|e| e.to_string())?;
-                self.obstacles = ObstacleMap::new();
-            }
-            self.last_step = Some(frame.step);
-            let pose = MonitorPose::new(frame.camera.position.x, frame.camera.position.y, frame.camera.yaw);
-            let t = Instant::now();
-            let detections = match self.sense(&frame) {
-                Ok(d) => d,
-                Err(e) => {
-                    // A failed inference costs this step's detections, not the agent.
-                    warn!(uav = %self.uav, step = frame.step, "detection failed: {e}");
-                    self.rejected.refuse("detector", "-", "error");
-                    Vec::new()
+            let started = Instant::now();
+            let report = match self.node.on_frame(&frame) {
+                FrameOutcome::Refused => continue,
+                FrameOutcome::RunOver => {
+                    info!(%uav, step = frame.step, "the run is over");
+                    return Ok(());
                 }
+                FrameOutcome::Report(r) => r,
             };
-            let detect_ms = t.elapsed().as_secs_f64() * 1e3;
-            let report = DetectionReport {
-                uav: self.uav,
-                step: frame.step,
-                pose,
-                altitude: frame.camera.position.z,
-                detections,
-            };
-            let n_detections = report.detections.len();
-            convcao_proto::net::publish(session, self.keys.detections(self.uav), encode(&report)).await.map_err(z)?;
+            let detect_ms = started.elapsed().as_secs_f64() * 1e3;
+            publish(session, self.keys.detections(uav), encode(&report)).await.map_err(z)?;
             let published = Instant::now();
             // Wait for Δ(k); a newer frame means the sim moved on without us.
             let deadline = tokio::time::Instant::now() + self.delta_timeout;
-            let mut delta: Option<(Option<f64>, f64)> = None;
-            while delta.is_none() {
+            let mut latency_ms = None;
+            while latency_ms.is_none() {
                 tokio::select! {
                     _ = &mut stop => return Ok(()),
                     _ = tokio::time::sleep_until(deadline) => break,
-                    event = rx.recv() => match event {
+                    event = inbox.recv() => match event {
                         None => return Ok(()),
-                        Some(Event::Frame(bytes)) => {
-                            if let Some(f) = self.frame(&bytes) {
+                        Some(Event::Frame(key, bytes)) => {
+                            if let Some(f) = self.decode::<SensorFrame>(&inbox, &key, &bytes)
+                                && self.node.accepts(&f)
+                            {
                                 pending = Some(f);
                                 break;
                             }
                         }
-                        Some(Event::Contributions(bytes)) => {
-                            let Some(c) = self.decoded::<StepContributions>("contributions", &self.keys.contributions(), &bytes) else { continue };
-                            if c.step != frame.step {
-                                continue;
+                        Some(Event::Contributions(key, bytes)) => {
+                            if let Some(c) = self.decode::<StepContributions>(&inbox, &key, &bytes)
+                                && self.node.on_contributions(&c)
+                            {
+                                latency_ms = Some(published.elapsed().as_secs_f64() * 1e3);
                             }
-                            let Some(mine) = c.contributions.iter().find(|c| c.uav == self.uav) else { continue };
-                            self.others = c.contributions.iter().filter(|o| o.uav != self.uav).map(|o| o.pose).collect();
-                            delta = Some((mine.delta, published.elapsed().as_secs_f64() * 1e3));
                         }
                     },
                 }
             }
             if pending.is_some() {
-                self.write_log(frame.step, pose, n_detections, detect_ms, None, pose, true);
-                continue; // too late to command step k
+                // Too late to command step k.
+                if let Some(line) = self.node.abandon() {
+                    self.write_log(StepLine { detect_ms, ..line });
+                }
+                continue;
             }
-            let (target, held) = match delta {
-                Some((d, _)) => {
-                    self.cao.observe(pose, d);
-                    let constraints = Constraints {
-                        config: self.constraint_config,
-                        area: &self.area,
-                        obstacles: &self.obstacles,
-                        altitude_m: frame.camera.position.z,
-                        others: &self.others,
-                    };
-                    let decision = self.cao.decide(pose, &constraints);
-                    (decision.target, decision.held)
-                }
-                None => {
-                    warn!(uav = %self.uav, step = frame.step, "no Δ before the timeout: holding position");
-                    (pose, true)
-                }
-            };
-            let command = PoseCommand { uav: self.uav, step: frame.step, target };
-            convcao_proto::net::publish(session, self.keys.command(self.uav), encode(&command)).await.map_err(z)?;
-            let (d, latency) = delta.map_or((None, None), |(d, l)| (d, Some(l)));
-            self.write_log(frame.step, pose, n_detections, detect_ms, latency.map(|l| (l, d)), target, held);
+            let Some((command, line)) = self.node.decide() else { continue };
+            publish(session, self.keys.command(uav), encode(&command)).await.map_err(z)?;
+            self.write_log(StepLine { detect_ms, delta_latency_ms: latency_ms, ..line });
         }
     }
 
-    /// A frame for this UAV, or `None` (counted) when it cannot be trusted.
-    fn frame(&mut self, bytes: &[u8]) -> Option<SensorFrame> {
-        let f = self.decoded::<SensorFrame>("frame", &self.keys.frame(self.uav), bytes)?;
-        if f.uav != self.uav {
-            self.reject("frame", "uav_mismatch");
-            return None;
-        }
-        if self.last_step == Some(f.step) {
-            self.reject("frame", "repeated_step");
-            return None;
-        }
-        Some(f)
+    /// An untrusted payload decoded, or refused and counted (with whatever the inbox had to drop).
+    fn decode<M: Message>(&mut self, inbox: &Inbox<Event>, key: &str, bytes: &[u8]) -> Option<M> {
+        let refusals = self.node.refusals_mut();
+        inbox.drain_drops(refusals);
+        let what = if key.ends_with("/frame") { "frame" } else { "contributions" };
+        refusals.decode(what, key, bytes)
     }
 
-    /// Detections of the frame with their world points, and what its depth shows of the obstacles.
-    fn sense(&mut self, frame: &SensorFrame) -> Result<Vec<Detection>, String> {
-        let k = &frame.intrinsics;
-        let boxes = self.detector.detect(&frame.rgb, k.width, k.height).map_err(|e| e.to_string())?;
-        let mut detections = localise(&boxes, &frame.depth, k, &frame.camera, &self.localise_config);
-        detections.truncate(MAX_DETECTIONS);
-        // Every 4th pixel of every 4th row is enough to know where the buildings are.
-        let points =
-            (0..k.height).step_by(4).flat_map(|v| (0..k.width).step_by(4).map(move |u| (u, v))).filter_map(|(u, v)| {
-                let d = frame.depth[(v * k.width + u) as usize];
-                (d > 0.0 && d < 60.0)
-                    .then(|| camera::unproject(&frame.camera, k, u as f64 + 0.5, v as f64 + 0.5, d as f64))
-            });
-        self.obstacles.insert(points.collect::<Vec<Point3>>());
-        Ok(detections)
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn write_log(
-        &mut self,
-        step: u64,
-        pose: MonitorPose,
-        detections: usize,
-        detect_ms: f64,
-        delta: Option<(f64, Option<f64>)>,
-        target: MonitorPose,
-        held: bool,
-    ) {
+    fn write_log(&mut self, line: StepLine) {
         let Some(file) = &mut self.log else { return };
-        let line = StepLine {
-            uav: self.uav,
-            step,
-            pose,
-            detections,
-            detect_ms,
-            delta_latency_ms: delta.map(|d| d.0),
-            delta: delta.and_then(|d| d.1),
-            held,
-            target,
-            rejected: self.rejected.counts.clone(),
-        };
         let text = serde_json::to_string(&line).expect("log lines serialise") + "\n";
         if let Err(e) = file.write_all(text.as_bytes()) {
             warn!("agent log: {e}");

@@ -2,21 +2,27 @@
 //! polygon over the office complex (37 892.3 m²), #3 a polygon over the semi-urban district (56 894.9 m²).
 //! The polygons are hand-drawn shapes scaled about their reference point to the paper's surfaces exactly.
 
-use convcao_proto::OperationalArea;
+use super::OperationalArea;
 
 /// Surfaces the paper gives for areas #1, #2, #3, m².
-pub const AREA_TARGETS_M2: [f64; 3] = [15_393.8, 37_892.3, 56_894.9];
+pub const PAPER_AREAS_M2: [f64; 3] = [15_393.8, 37_892.3, 56_894.9];
 
 /// Areas #1, #2, #3.
-pub fn operational_areas() -> [OperationalArea; 3] {
+pub fn paper_areas() -> [OperationalArea; 3] {
     let office = [[95.0, 90.0], [235.0, 92.0], [250.0, 170.0], [228.0, 238.0], [150.0, 250.0], [88.0, 200.0]];
     let semi_urban =
         [[-305.0, -300.0], [-170.0, -315.0], [-88.0, -240.0], [-95.0, -120.0], [-190.0, -88.0], [-300.0, -150.0]];
     [
         OperationalArea::Circle { center: [0.0, 0.0], radius: 70.0 },
-        scaled(&office, [165.0, 170.0], AREA_TARGETS_M2[1]),
-        scaled(&semi_urban, [-200.0, -200.0], AREA_TARGETS_M2[2]),
+        scaled(&office, [165.0, 170.0], PAPER_AREAS_M2[1]),
+        scaled(&semi_urban, [-200.0, -200.0], PAPER_AREAS_M2[2]),
     ]
+}
+
+/// Area `number` (1, 2 or 3), or `None` for any other number.
+pub fn paper_area(number: u8) -> Option<OperationalArea> {
+    let index = usize::from(number).checked_sub(1)?;
+    paper_areas().into_iter().nth(index)
 }
 
 fn scaled(vertices: &[[f64; 2]], about: [f64; 2], target_m2: f64) -> OperationalArea {
@@ -36,7 +42,7 @@ mod tests {
 
     #[test]
     fn areas_match_the_paper_within_one_percent() {
-        for (area, target) in operational_areas().iter().zip(AREA_TARGETS_M2) {
+        for (area, target) in paper_areas().iter().zip(PAPER_AREAS_M2) {
             area.validate().unwrap();
             let got = area.area_m2();
             assert!((got - target).abs() / target < 0.01, "{got} m² vs {target} m²");
@@ -45,10 +51,12 @@ mod tests {
 
     #[test]
     fn areas_lie_over_their_districts() {
-        let [one, two, three] = operational_areas();
+        let [one, two, three] = paper_areas();
         assert!(one.contains_with_margin(0.0, 0.0, 60.0));
         assert!(two.contains_with_margin(160.0, 160.0, 10.0));
         assert!(three.contains_with_margin(-200.0, -200.0, 10.0));
         assert!(!two.contains_with_margin(0.0, 0.0, 0.0) && !three.contains_with_margin(0.0, 0.0, 0.0));
+        assert_eq!(paper_area(2).as_ref(), Some(&two));
+        assert!(paper_area(0).is_none() && paper_area(4).is_none());
     }
 }

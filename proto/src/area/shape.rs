@@ -1,4 +1,4 @@
-//! Operational areas: where the UAVs may fly. A circle (area #1 of the paper) or a simple polygon (#2, #3).
+//! The shape of an operational area: a circle or a simple polygon, with the checks every constraint uses.
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;

@@ -1,6 +1,6 @@
 //! Frames with their detections drawn, like the paper's Fig. 1 views (drawing only, on the simulator's canvas).
 
-use crate::detect::BoxDetection;
+use convcao_agent::detect::BoxDetection;
 use convcao_proto::ClassId;
 use convcao_sim::image_io::Canvas;
 
@@ -15,7 +15,7 @@ pub fn class_color(class: ClassId) -> [u8; 3] {
 
 /// The RGB frame, enlarged `scale` times, with each box outlined in its class colour and labelled with its
 /// class initial and confidence.
-pub fn draw(rgb: &[u8], width: u32, height: u32, boxes: &[BoxDetection], scale: u32) -> Canvas {
+pub fn detections(rgb: &[u8], width: u32, height: u32, boxes: &[BoxDetection], scale: u32) -> Canvas {
     let mut canvas = Canvas::new(width * scale, height * scale, [0, 0, 0]);
     for y in 0..height * scale {
         for x in 0..width * scale {

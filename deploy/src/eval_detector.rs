@@ -1,20 +1,45 @@
-//! `agent eval-detector`: the detector against simulator ground truth on world seeds of the user's choice.
+//! `swarm eval-detector`: the detector against simulator ground truth on world seeds of the user's choice.
+//! A tool beside the swarm, not part of the flight agent: it needs the simulator for frames and truth.
 
-use crate::DetectorArgs;
+use anyhow::{Context, bail};
 use clap::Args;
 use convcao_agent::detect::eval::{self, EvalConfig, FrameResult, TruthBox};
 use convcao_agent::detect::localise::{LocaliseConfig, localise};
-use convcao_agent::detect::{Detector, OnnxDetector};
-use convcao_agent::picture;
+use convcao_agent::detect::{Detector, DetectorConfig, OnnxDetector};
 use convcao_sim::camera::CameraSpec;
 use convcao_sim::dataset::{LabelRule, SampledView, next_view};
 use convcao_sim::truth;
 use convcao_sim::world::World;
+use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
+
+/// Which detector to run.
+#[derive(Args, Debug, Clone)]
+pub struct DetectorArgs {
+    /// The .onnx model; its card is the .json beside it [default: the bundled simdet-v1]
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// ONNX Runtime threads (1..=64)
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// ONNX Runtime library, when not in target/onnxruntime or ORT_DYLIB_PATH
+    #[arg(long)]
+    pub onnxruntime: Option<PathBuf>,
+}
+
+impl DetectorArgs {
+    pub fn config(&self, min_confidence: f32) -> DetectorConfig {
+        let mut c = DetectorConfig { threads: self.threads, min_confidence, ..Default::default() };
+        if let Some(m) = &self.model {
+            c.model = m.clone();
+        }
+        c.onnxruntime = self.onnxruntime.clone();
+        c
+    }
+}
 
 #[derive(Args, Debug)]
 pub struct EvalArgs {
@@ -47,18 +72,24 @@ pub struct EvalArgs {
     detector: DetectorArgs,
 }
 
-pub fn run(args: &EvalArgs) -> Result<(), String> {
+pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     if !(args.min_confidence > 0.0 && args.min_confidence <= args.operating_threshold && args.operating_threshold < 1.0)
     {
-        return Err("need 0 < --min-confidence <= --operating-threshold < 1".into());
+        bail!("need 0 < --min-confidence <= --operating-threshold < 1");
     }
     let config = args.detector.config(args.min_confidence);
-    let mut detector = OnnxDetector::load(&config).map_err(|e| e.to_string())?;
-    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    config.validate()?;
+    let mut detector = OnnxDetector::load(&config)?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let spec = CameraSpec { width: args.width, height: args.height, ..Default::default() };
-    spec.validate().map_err(|e| e.to_string())?;
+    spec.validate()?;
     let rule = LabelRule::default();
-    let (total, start) = (args.seeds.len() as u32 * args.frames, Instant::now());
+    let total = args.seeds.len() as u64 * args.frames as u64;
+    let bar = ProgressBar::new(total).with_style(
+        ProgressStyle::with_template("[{elapsed_precise}] [{bar:30}] {pos}/{len} frames  {per_sec}  eta {eta}")
+            .expect("template")
+            .progress_chars("=> "),
+    );
     let (mut frames, mut infer_s, mut drawn) = (Vec::new(), 0.0, 0);
     for &seed in &args.seeds {
         let mut world = World::new(seed, spec);
@@ -67,7 +98,7 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
         for _ in 0..args.frames {
             let SampledView { camera, objects, frame } = next_view(&mut world, &mut rng);
             let t = Instant::now();
-            let boxes = detector.detect(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
+            let boxes = detector.detect(&frame.rgb, frame.width, frame.height)?;
             infer_s += t.elapsed().as_secs_f64();
             let pose3 = camera.pose();
             let detections = boxes
@@ -96,21 +127,16 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
                 let path = args.out.join(format!("detections-{drawn:02}.png"));
                 let shown: Vec<_> =
                     boxes.iter().filter(|b| b.confidence >= args.operating_threshold).copied().collect();
-                picture::draw(&frame.rgb, frame.width, frame.height, &shown, 2)
+                crate::draw::detections(&frame.rgb, frame.width, frame.height, &shown, 2)
                     .save_png(&path)
-                    .map_err(|e| format!("{}: {e}", path.display()))?;
+                    .with_context(|| format!("cannot write {}", path.display()))?;
                 drawn += 1;
             }
             frames.push(FrameResult { detections, truth });
-            let done = frames.len() as u32;
-            if done.is_multiple_of(10) || done == total {
-                let rate = done as f64 / start.elapsed().as_secs_f64();
-                eprint!("\r[{:<30}] {done}/{total} frames, {rate:.1}/s ", "#".repeat((30 * done / total) as usize));
-                let _ = std::io::stderr().flush();
-            }
+            bar.inc(1);
         }
     }
-    eprintln!();
+    bar.finish_and_clear();
     let cfg = EvalConfig { operating_threshold: args.operating_threshold, ..Default::default() };
     let report = eval::evaluate(&frames, &cfg);
     let meta = serde_json::json!({
@@ -122,11 +148,11 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
         "mean_inference_ms": 1000.0 * infer_s / frames.len().max(1) as f64,
         "threads": args.detector.threads,
     });
-    let mut json = serde_json::to_value(&report).map_err(|e| e.to_string())?;
+    let mut json = serde_json::to_value(&report)?;
     json["evaluation"] = meta;
     let path = args.out.join("eval.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&json).unwrap() + "\n")
-        .map_err(|e| format!("{}: {e}", path.display()))?;
+    std::fs::write(&path, serde_json::to_string_pretty(&json)? + "\n")
+        .with_context(|| format!("cannot write {}", path.display()))?;
     print_table(&report);
     println!("wrote {}", path.display());
     Ok(())

@@ -1,0 +1,259 @@
+//! One UAV of the swarm as a step machine, with no Zenoh, no async and no clock: the `agent run` binary drives
+//! it over Zenoh, and an in-process experiment can drive the very same node directly.
+//!
+//! Per step k:
+//! 1. [`AgentNode::on_frame`] takes the sensor frame of x_i(k): it detects, localises and remembers the
+//!    obstacles its depth shows, and returns the report y_i(k) for the coordinator (or says the run is over);
+//! 2. [`AgentNode::on_contributions`] takes the coordinator's Δ(k) and keeps this UAV's Δ_i(k) and the other
+//!    UAVs' poses;
+//! 3. [`AgentNode::decide`] runs Algorithm 2 within the constraints and returns the command x_i(k+1) with the
+//!    step's log line — or holds the pose when no Δ came. [`AgentNode::abandon`] closes a step the simulator
+//!    left behind (a newer frame came before Δ): no command, a log line that says so.
+//!
+//! Every input is untrusted: a frame for another UAV or a repeated step is refused and counted; a failed
+//! inference costs the step's detections, not the agent.
+
+use crate::config::AgentFile;
+use crate::detect::Detector;
+use crate::detect::localise::{LocaliseConfig, localise};
+use crate::{Cao, CaoParams, ConstraintConfig, Constraints, ObstacleMap};
+use convcao_proto::messages::{
+    Detection, DetectionReport, MAX_DETECTIONS, PoseCommand, SensorFrame, StepContributions,
+};
+use convcao_proto::{MonitorPose, OperationalArea, Point3, Refusals, UavId, camera};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// One line of the agent's log: what it saw, what it was told and what it did at one step.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepLine {
+    pub uav: UavId,
+    pub step: u64,
+    pub pose: MonitorPose,
+    pub detections: usize,
+    /// Detection time, milliseconds (filled in by whoever keeps the clock).
+    pub detect_ms: f64,
+    /// From publishing the detections to receiving Δ(k), milliseconds; `None` when Δ did not come.
+    pub delta_latency_ms: Option<f64>,
+    pub delta: Option<f64>,
+    pub held: bool,
+    pub target: MonitorPose,
+    pub rejected: BTreeMap<String, u64>,
+}
+
+/// What a frame led to.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FrameOutcome {
+    /// The frame was refused (counted): nothing to do.
+    Refused,
+    /// The frame's step is past the run's last: the agent is done.
+    RunOver,
+    /// y_i(k) with x_i(k), to publish.
+    Report(DetectionReport),
+}
+
+/// The step being flown: from its frame to its command.
+#[derive(Debug, Clone)]
+struct Open {
+    step: u64,
+    pose: MonitorPose,
+    altitude: f64,
+    detections: usize,
+    /// Δ(k) arrived, with Δ_i(k) (`None` when the coordinator had none for this UAV yet).
+    delta: Option<Option<f64>>,
+}
+
+/// The agent's random stream: the run's seed mixed with its id.
+pub fn agent_seed(run_seed: u64, uav: UavId) -> u64 {
+    run_seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(uav.0 as u64 + 1)
+}
+
+pub struct AgentNode<D> {
+    uav: UavId,
+    steps: u64,
+    seed: u64,
+    params: CaoParams,
+    area: OperationalArea,
+    constraints: ConstraintConfig,
+    localise: LocaliseConfig,
+    detector: D,
+    cao: Cao,
+    obstacles: ObstacleMap,
+    others: Vec<MonitorPose>,
+    last_step: Option<u64>,
+    open: Option<Open>,
+    refusals: Refusals,
+}
+
+impl<D: Detector> AgentNode<D> {
+    /// The node of UAV `uav` for the run described by `file` (validated by the caller).
+    pub fn new(uav: UavId, file: &AgentFile, detector: D) -> Result<Self, crate::cao::ParamError> {
+        let area = convcao_proto::paper_area(file.common.run.area).ok_or_else(|| crate::cao::ParamError {
+            field: "run.area",
+            reason: format!("{} is not an operational area", file.common.run.area),
+        })?;
+        let seed = agent_seed(file.common.run.seed, uav);
+        Ok(Self {
+            uav,
+            steps: file.common.run.steps,
+            seed,
+            params: file.algorithm,
+            area,
+            constraints: file.constraints,
+            localise: file.localise,
+            detector,
+            cao: Cao::new(file.algorithm, seed)?,
+            obstacles: ObstacleMap::new(),
+            others: Vec::new(),
+            last_step: None,
+            open: None,
+            refusals: Refusals::default(),
+        })
+    }
+
+    pub fn uav(&self) -> UavId {
+        self.uav
+    }
+
+    /// The step whose frame was taken last, if any.
+    pub fn last_step(&self) -> Option<u64> {
+        self.last_step
+    }
+
+    /// Refused inputs by reason; the shell adds what it refuses itself (undecodable payloads, full inboxes).
+    pub fn refusals_mut(&mut self) -> &mut Refusals {
+        &mut self.refusals
+    }
+
+    /// Whether `frame` is one to fly: this UAV's, and not the step already taken (else refused and counted).
+    pub fn accepts(&mut self, frame: &SensorFrame) -> bool {
+        let reason = if frame.uav != self.uav {
+            "uav_mismatch"
+        } else if self.last_step == Some(frame.step) {
+            "repeated_step"
+        } else {
+            return true;
+        };
+        self.refusals.refuse("frame", &format!("frame of {}", self.uav), reason);
+        false
+    }
+
+    /// Step 1: the frame of x_i(k) becomes the report y_i(k). A step at or before the last one means the
+    /// simulator restarted with a new world: the history starts afresh.
+    pub fn on_frame(&mut self, frame: &SensorFrame) -> FrameOutcome {
+        if !self.accepts(frame) {
+            return FrameOutcome::Refused;
+        }
+        if frame.step >= self.steps {
+            return FrameOutcome::RunOver;
+        }
+        if self.last_step.is_some_and(|s| frame.step <= s) {
+            tracing::warn!(uav = %self.uav, step = frame.step, "the sim-server restarted: starting afresh");
+            self.cao = Cao::new(self.params, self.seed).expect("parameters were validated in new");
+            self.obstacles = ObstacleMap::new();
+        }
+        self.last_step = Some(frame.step);
+        let pose = MonitorPose::new(frame.camera.position.x, frame.camera.position.y, frame.camera.yaw);
+        let detections = match self.sense(frame) {
+            Ok(d) => d,
+            Err(e) => {
+                tracing::warn!(uav = %self.uav, step = frame.step, "detection failed: {e}");
+                self.refusals.refuse("detector", "-", "error");
+                Vec::new()
+            }
+        };
+        self.open = Some(Open {
+            step: frame.step,
+            pose,
+            altitude: frame.camera.position.z,
+            detections: detections.len(),
+            delta: None,
+        });
+        FrameOutcome::Report(DetectionReport {
+            uav: self.uav,
+            step: frame.step,
+            pose,
+            altitude: frame.camera.position.z,
+            detections,
+        })
+    }
+
+    /// Step 2: Δ(k) from the coordinator. Returns whether it was this UAV's Δ for the open step (a message
+    /// for another step, or without this UAV, is not).
+    pub fn on_contributions(&mut self, c: &StepContributions) -> bool {
+        let Some(open) = self.open.as_mut().filter(|o| o.step == c.step && o.delta.is_none()) else { return false };
+        let Some(mine) = c.contributions.iter().find(|c| c.uav == self.uav) else { return false };
+        self.others = c.contributions.iter().filter(|o| o.uav != self.uav).map(|o| o.pose).collect();
+        open.delta = Some(mine.delta);
+        true
+    }
+
+    /// Whether the open step has its Δ.
+    pub fn has_delta(&self) -> bool {
+        self.open.as_ref().is_some_and(|o| o.delta.is_some())
+    }
+
+    /// Step 3: the command x_i(k+1) and the step's log line; the pose is held when Δ(k) did not come.
+    /// `None` when no step is open.
+    pub fn decide(&mut self) -> Option<(PoseCommand, StepLine)> {
+        let open = self.open.take()?;
+        let (target, held, delta) = match open.delta {
+            Some(delta) => {
+                self.cao.observe(open.pose, delta);
+                let constraints = Constraints {
+                    config: self.constraints,
+                    area: &self.area,
+                    obstacles: &self.obstacles,
+                    altitude_m: open.altitude,
+                    others: &self.others,
+                };
+                let decision = self.cao.decide(open.pose, &constraints);
+                (decision.target, decision.held, delta)
+            }
+            None => {
+                tracing::warn!(uav = %self.uav, step = open.step, "no Δ before the timeout: holding position");
+                (open.pose, true, None)
+            }
+        };
+        let command = PoseCommand { uav: self.uav, step: open.step, target };
+        Some((command, self.line(&open, delta, target, held)))
+    }
+
+    /// Closes the open step without a command (the simulator moved on before Δ came).
+    pub fn abandon(&mut self) -> Option<StepLine> {
+        let open = self.open.take()?;
+        Some(self.line(&open, None, open.pose, true))
+    }
+
+    fn line(&self, open: &Open, delta: Option<f64>, target: MonitorPose, held: bool) -> StepLine {
+        StepLine {
+            uav: self.uav,
+            step: open.step,
+            pose: open.pose,
+            detections: open.detections,
+            detect_ms: 0.0,
+            delta_latency_ms: None,
+            delta,
+            held,
+            target,
+            rejected: self.refusals.counts.clone(),
+        }
+    }
+
+    /// Detections of the frame with their world points, and what its depth shows of the obstacles.
+    fn sense(&mut self, frame: &SensorFrame) -> Result<Vec<Detection>, crate::detect::DetectorError> {
+        let k = &frame.intrinsics;
+        let boxes = self.detector.detect(&frame.rgb, k.width, k.height)?;
+        let mut detections = localise(&boxes, &frame.depth, k, &frame.camera, &self.localise);
+        detections.truncate(MAX_DETECTIONS);
+        // Every 4th pixel of every 4th row is enough to know where the buildings are.
+        let points =
+            (0..k.height).step_by(4).flat_map(|v| (0..k.width).step_by(4).map(move |u| (u, v))).filter_map(|(u, v)| {
+                let d = frame.depth[(v * k.width + u) as usize];
+                (d > 0.0 && d < 60.0)
+                    .then(|| camera::unproject(&frame.camera, k, u as f64 + 0.5, v as f64 + 0.5, d as f64))
+            });
+        self.obstacles.insert(points.collect::<Vec<Point3>>());
+        Ok(detections)
+    }
+}

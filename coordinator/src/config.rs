@@ -1,0 +1,72 @@
+//! The coordinator's view of the run's TOML file: the shared sections and `[coordinator]`, checked at start-up
+//! with the field named (a radius or an ε out of range would otherwise fail every step, or make Δ NaN).
+
+use crate::counterfactual::{ContributionConfig, DeltaMode};
+use convcao_proto::config::{Common, ConfigError, check_range};
+use serde::Deserialize;
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(default)]
+pub struct CoordinatorFile {
+    #[serde(flatten)]
+    pub common: Common,
+    pub coordinator: ContributionConfig,
+}
+
+impl ContributionConfig {
+    /// The `[coordinator]` section's checks.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        check_range("coordinator.score.match_radius_m", self.score.match_radius_m, 0.01, 100.0)?;
+        if let DeltaMode::NormDivided { yaw_weight_m_per_rad, epsilon } = self.delta {
+            check_range("coordinator.delta.yaw_weight_m_per_rad", yaw_weight_m_per_rad, 0.0, 1e4)?;
+            // ε = 0 divides a zero step by zero.
+            check_range("coordinator.delta.epsilon", epsilon, 1e-6, 1e3)?;
+        }
+        Ok(())
+    }
+}
+
+impl CoordinatorFile {
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.common.validate()?;
+        self.coordinator.validate()
+    }
+}
+
+impl convcao_proto::process::RunFile for CoordinatorFile {
+    fn common_mut(&mut self) -> &mut Common {
+        &mut self.common
+    }
+
+    fn validate(&self) -> Result<(), ConfigError> {
+        CoordinatorFile::validate(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use convcao_proto::config::parse;
+
+    #[test]
+    fn bad_values_are_refused_with_the_field_named() {
+        CoordinatorFile::default().validate().unwrap();
+        for (text, field) in [
+            ("[coordinator.score]\nmatch_radius_m = -1.0\n", "coordinator.score.match_radius_m"),
+            (
+                "[coordinator.delta]\nmode = \"norm_divided\"\nyaw_weight_m_per_rad = 20.0\nepsilon = 0.0\n",
+                "coordinator.delta.epsilon",
+            ),
+            (
+                "[coordinator.delta]\nmode = \"norm_divided\"\nyaw_weight_m_per_rad = nan\nepsilon = 0.05\n",
+                "coordinator.delta.yaw_weight_m_per_rad",
+            ),
+        ] {
+            let file: CoordinatorFile = parse(text).unwrap();
+            let e = file.validate().unwrap_err().to_string();
+            assert!(e.starts_with(field), "{text:?} gave {e:?}");
+        }
+        let undivided: CoordinatorFile = parse("[coordinator.delta]\nmode = \"undivided\"\n").unwrap();
+        undivided.validate().unwrap();
+    }
+}

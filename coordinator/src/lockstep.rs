@@ -1,0 +1,259 @@
+//! The coordinator's side of the lockstep as a state machine over plain data: no Zenoh, no async, no clock
+//! (the caller passes `now`). Per step k, opened by the sim-server's tick k:
+//!
+//! 1. the members are the agents whose liveliness token exists and whose UAV is in the tick (joins and losses
+//!    take effect here, at the boundary);
+//! 2. it collects every member's detections of step k, until the caller's timeout (a member that dies
+//!    meanwhile is no longer waited for);
+//! 3. [`Lockstep::score`] computes J(k) and every Δ_i(k) (Algorithm 1) and returns the step's log record and
+//!    its Δ message; the caller logs the one, then publishes the other.
+//!
+//! A message that does not decode, is out of range, comes from a key that is not its UAV's, or is for a past
+//! step is dropped and counted. A coordinator restarted on its log continues after the last logged step, with
+//! that step's detections as the previous ones. A restarted sim-server (its ticks count from 0 again, in a new
+//! world) starts the scoring afresh; the first step after it is marked.
+
+use crate::counterfactual::{ContributionConfig, UavStep, contributions};
+use crate::runlog::{StepRecord, UavRecord};
+use crate::score::ScoreError;
+use convcao_proto::keys::Keys;
+use convcao_proto::messages::{Contribution, DetectionReport, StepContributions, Tick};
+use convcao_proto::process::Membership;
+use convcao_proto::{Message, Refusals, UavId};
+use std::collections::{BTreeMap, BTreeSet};
+use std::time::{Duration, Instant};
+use tracing::{info, warn};
+
+/// Reports accepted ahead of the step being collected: an agent is at most a step ahead of the coordinator.
+const AHEAD_STEPS: u64 = 1000;
+
+/// A scored step: what goes to the run log, and what goes to the agents.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scored {
+    pub record: StepRecord,
+    pub message: StepContributions,
+}
+
+/// The step being collected.
+#[derive(Debug, Clone)]
+struct Open {
+    step: u64,
+    opened: Instant,
+    members: BTreeSet<UavId>,
+}
+
+pub struct Lockstep {
+    keys: Keys,
+    steps: u64,
+    contribution: ContributionConfig,
+    membership: Membership,
+    /// The members of the last scored step.
+    members: BTreeSet<UavId>,
+    refusals: Refusals,
+    /// Reports by step, for the current step and any that arrive early.
+    reports: BTreeMap<u64, BTreeMap<UavId, DetectionReport>>,
+    current: Option<Open>,
+    /// The last scored step's measurements, for Δ.
+    previous: Vec<UavRecord>,
+    next_step: u64,
+    resumed: bool,
+    sim_restarted: bool,
+}
+
+impl Lockstep {
+    /// A coordinator for steps `0..steps`, continuing after `log` (the records of an earlier run of it).
+    pub fn new(keys: Keys, steps: u64, contribution: ContributionConfig, log: &[StepRecord]) -> Self {
+        let last = log.last();
+        Self {
+            membership: Membership::new(keys.clone()),
+            keys,
+            steps,
+            contribution,
+            members: last.map(|r| r.members.iter().copied().collect()).unwrap_or_default(),
+            refusals: Refusals { counts: last.map(|r| r.rejected.clone()).unwrap_or_default() },
+            reports: BTreeMap::new(),
+            current: None,
+            previous: last.map(|r| r.uavs.clone()).unwrap_or_default(),
+            next_step: last.map_or(0, |r| r.step + 1),
+            resumed: last.is_some(),
+            sim_restarted: false,
+        }
+    }
+
+    /// Every step has been scored.
+    pub fn done(&self) -> bool {
+        self.next_step >= self.steps
+    }
+
+    pub fn next_step(&self) -> u64 {
+        self.next_step
+    }
+
+    pub fn refusals_mut(&mut self) -> &mut Refusals {
+        &mut self.refusals
+    }
+
+    /// When the open step stops waiting for detections, given the timeout.
+    pub fn deadline(&self, timeout: Duration) -> Option<Instant> {
+        self.current.as_ref().map(|c| c.opened + timeout)
+    }
+
+    /// The open step has every live member's detections.
+    pub fn ready(&self) -> bool {
+        self.current.is_some() && self.waiting().is_empty()
+    }
+
+    /// Members of the open step still waited for.
+    pub fn waiting(&self) -> BTreeSet<UavId> {
+        let Some(open) = &self.current else { return BTreeSet::new() };
+        let got = self.reports.get(&open.step);
+        open.members
+            .iter()
+            .filter(|m| self.membership.contains(m) && !got.is_some_and(|g| g.contains_key(m)))
+            .copied()
+            .collect()
+    }
+
+    fn decode<M: Message>(&mut self, what: &str, key: &str, bytes: &[u8]) -> Option<M> {
+        self.refusals.decode(what, key, bytes)
+    }
+
+    /// A liveliness sample of an agent's token.
+    pub fn on_liveliness(&mut self, key: &str, up: bool) {
+        self.membership.on_sample(key, up, &mut self.refusals);
+    }
+
+    /// A detection report from the key it came on.
+    pub fn on_report(&mut self, key: &str, bytes: &[u8]) {
+        let Ok(uav) = self.keys.uav_of(key) else { return self.refusals.refuse("detections", key, "foreign_key") };
+        let Some(report) = self.decode::<DetectionReport>("detections", key, bytes) else { return };
+        let reason = if report.uav != uav {
+            "uav_mismatch"
+        } else if report.step < self.next_step {
+            "stale_step"
+        } else if report.step - self.next_step > AHEAD_STEPS {
+            "future_step"
+        } else {
+            self.reports.entry(report.step).or_default().insert(uav, report);
+            return;
+        };
+        self.refusals.refuse("detections", key, reason);
+    }
+
+    /// A tick of the sim-server. Opens its step; when the sim moved on before the open step was complete,
+    /// that step is scored first with what came, and returned.
+    pub fn on_tick(&mut self, key: &str, bytes: &[u8], now: Instant) -> Result<Option<Scored>, ScoreError> {
+        let Some(tick) = self.decode::<Tick>("tick", key, bytes) else { return Ok(None) };
+        // Ticks only go forward; one far behind is a restarted sim-server with a new world.
+        if tick.step.saturating_add(1) < self.next_step {
+            warn!(step = tick.step, expected = self.next_step, "the sim-server restarted: scoring afresh");
+            self.next_step = tick.step;
+            self.current = None;
+            self.previous.clear();
+            self.reports.clear();
+            self.sim_restarted = true;
+        }
+        let scored = match &self.current {
+            Some(open) if open.step < tick.step => self.score(now)?,
+            _ => None,
+        };
+        self.open(&tick, now);
+        Ok(scored)
+    }
+
+    /// Opens the tick's step, unless it is one already scored (after a restart) or already open.
+    fn open(&mut self, tick: &Tick, now: Instant) {
+        if tick.step < self.next_step || self.current.as_ref().is_some_and(|c| c.step >= tick.step) {
+            return;
+        }
+        let in_world: BTreeSet<UavId> = tick.live.iter().copied().collect();
+        let members = self.membership.live().intersection(&in_world).copied().collect();
+        if tick.step > self.next_step {
+            warn!(expected = self.next_step, step = tick.step, "steps were skipped");
+        }
+        self.current = Some(Open { step: tick.step, opened: now, members });
+        self.next_step = tick.step;
+    }
+
+    /// Scores the open step with the reports that came (the members still waited for are logged as
+    /// missing). `None` when no step is open.
+    pub fn score(&mut self, now: Instant) -> Result<Option<Scored>, ScoreError> {
+        let missing = self.waiting();
+        let Some(Open { step, opened, members }) = self.current.take() else { return Ok(None) };
+        if !missing.is_empty() {
+            warn!(step, ?missing, "scoring without every member's detections");
+        }
+        let wait_ms = now.saturating_duration_since(opened).as_secs_f64() * 1e3;
+        let reports: Vec<DetectionReport> =
+            self.reports.remove(&step).unwrap_or_default().into_values().filter(|r| members.contains(&r.uav)).collect();
+        self.reports.retain(|s, _| *s > step);
+        self.next_step = step + 1;
+        let started = Instant::now();
+        let uavs: Vec<UavRecord> = reports
+            .into_iter()
+            .map(|r| UavRecord {
+                uav: r.uav,
+                pose: r.pose,
+                detections: r.detections.len(),
+                delta: None,
+                own_score: 0.0,
+                found: r.detections,
+            })
+            .collect();
+        let (j, unique_objects, detections, uavs) = score_uavs(uavs, &self.previous, &self.contribution)?;
+        let compute_ms = started.elapsed().as_secs_f64() * 1e3;
+        let joined: Vec<UavId> = members.difference(&self.members).copied().collect();
+        let left: Vec<UavId> = self.members.difference(&members).copied().collect();
+        if !joined.is_empty() || !left.is_empty() {
+            info!(step, ?joined, ?left, "members changed");
+        }
+        let record = StepRecord {
+            step,
+            j,
+            unique_objects,
+            detections,
+            members: members.iter().copied().collect(),
+            joined,
+            left,
+            missing: missing.into_iter().collect(),
+            uavs,
+            wait_ms,
+            compute_ms,
+            rejected: self.refusals.counts.clone(),
+            resumed: std::mem::take(&mut self.resumed),
+            sim_restarted: std::mem::take(&mut self.sim_restarted),
+        };
+        let message = StepContributions {
+            step,
+            score: record.j,
+            contributions: record
+                .uavs
+                .iter()
+                .map(|u| Contribution { uav: u.uav, pose: u.pose, delta: u.delta })
+                .collect(),
+        };
+        self.members = members;
+        self.previous = record.uavs.clone();
+        Ok(Some(Scored { record, message }))
+    }
+}
+
+/// Algorithm 1 over one step's measurements `now` (sorted by UAV) and the previous step's: J(k), the unique
+/// objects, the detections, and `now` with every Δ_i(k) and own score filled in. The replay of a run log
+/// calls the same function.
+pub fn score_uavs(
+    mut now: Vec<UavRecord>,
+    previous: &[UavRecord],
+    config: &ContributionConfig,
+) -> Result<(f64, usize, usize, Vec<UavRecord>), ScoreError> {
+    let current: Vec<UavStep<'_>> = now.iter().map(UavRecord::as_step).collect();
+    let before: Vec<UavStep<'_>> = previous.iter().map(UavRecord::as_step).collect();
+    let scored = contributions(&current, &before, config)?;
+    let report = scored.report;
+    for (u, c) in now.iter_mut().zip(&scored.contributions) {
+        debug_assert_eq!(u.uav, c.uav);
+        u.delta = c.delta;
+        u.own_score = report.own_scores.iter().find(|(id, _)| *id == u.uav).map_or(0.0, |(_, s)| *s);
+    }
+    Ok((report.j, report.unique_objects, report.detections, now))
+}

@@ -1,0 +1,138 @@
+//! Replaying a run log: every step's J and Δ recomputed from the detections the log holds, with the same
+//! [`score_uavs`] the coordinator ran, and compared bit for bit with what was logged. A match shows that the
+//! log is a complete record of the run's scoring; a mismatch names the step and the value.
+
+use crate::counterfactual::ContributionConfig;
+use crate::lockstep::score_uavs;
+use crate::runlog::StepRecord;
+use crate::score::ScoreError;
+use convcao_proto::UavId;
+
+/// A value that differs between the log and its replay.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mismatch {
+    pub step: u64,
+    /// `"j"`, `"unique_objects"`, or `"delta of uav-3"`, `"own_score of uav-3"`.
+    pub what: String,
+    pub logged: String,
+    pub replayed: String,
+}
+
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReplayReport {
+    /// Steps replayed.
+    pub steps: usize,
+    /// Δ values compared (UAVs with a previous step).
+    pub deltas: usize,
+    pub mismatches: Vec<Mismatch>,
+}
+
+impl ReplayReport {
+    pub fn matched(&self) -> bool {
+        self.mismatches.is_empty()
+    }
+}
+
+/// Replays `records` (one run log, in order) with the run's `[coordinator]` configuration.
+pub fn replay(records: &[StepRecord], config: &ContributionConfig) -> Result<ReplayReport, ScoreError> {
+    let mut report = ReplayReport::default();
+    let mut previous: &[crate::runlog::UavRecord] = &[];
+    for record in records {
+        if record.sim_restarted {
+            previous = &[]; // a new world: the coordinator started afresh
+        }
+        let (j, unique, _, uavs) = score_uavs(record.uavs.clone(), previous, config)?;
+        let mut differ = |what: String, logged: String, replayed: String| {
+            if logged != replayed {
+                report.mismatches.push(Mismatch { step: record.step, what, logged, replayed });
+            }
+        };
+        // `{:?}` of an f64 is its shortest exact form: equal strings are equal bits.
+        differ("j".into(), format!("{:?}", record.j), format!("{j:?}"));
+        differ("unique_objects".into(), record.unique_objects.to_string(), unique.to_string());
+        for (logged, replayed) in record.uavs.iter().zip(&uavs) {
+            let name = |what: &str, uav: UavId| format!("{what} of {uav}");
+            differ(name("delta", logged.uav), format!("{:?}", logged.delta), format!("{:?}", replayed.delta));
+            differ(
+                name("own_score", logged.uav),
+                format!("{:?}", logged.own_score),
+                format!("{:?}", replayed.own_score),
+            );
+            report.deltas += usize::from(logged.delta.is_some());
+        }
+        report.steps += 1;
+        previous = &record.uavs;
+    }
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::runlog::UavRecord;
+    use convcao_proto::messages::Detection;
+    use convcao_proto::{ClassId, MonitorPose, Point3};
+
+    fn uav(id: u32, x: f64, points: &[(f64, f32)]) -> UavRecord {
+        UavRecord {
+            uav: UavId(id),
+            pose: MonitorPose::new(x, 0.0, 0.0),
+            detections: points.len(),
+            delta: None,
+            own_score: 0.0,
+            found: points
+                .iter()
+                .map(|&(px, c)| Detection { class: ClassId::CAR, confidence: c, point: Point3::new(px, 0.0, 0.0) })
+                .collect(),
+        }
+    }
+
+    /// Records as the coordinator would log them, step after step.
+    fn logged(steps: &[Vec<UavRecord>], config: &ContributionConfig) -> Vec<StepRecord> {
+        let mut previous = Vec::new();
+        steps
+            .iter()
+            .enumerate()
+            .map(|(k, now)| {
+                let (j, unique_objects, detections, uavs) = score_uavs(now.clone(), &previous, config).unwrap();
+                previous = uavs.clone();
+                StepRecord {
+                    step: k as u64,
+                    j,
+                    unique_objects,
+                    detections,
+                    members: uavs.iter().map(|u| u.uav).collect(),
+                    joined: vec![],
+                    left: vec![],
+                    missing: vec![],
+                    uavs,
+                    wait_ms: 0.0,
+                    compute_ms: 0.0,
+                    rejected: Default::default(),
+                    resumed: false,
+                    sim_restarted: false,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_faithful_log_replays_exactly_and_a_changed_one_does_not() {
+        let config = ContributionConfig::default();
+        let steps = vec![
+            vec![uav(0, 0.0, &[(1.0, 0.9)]), uav(1, 5.0, &[(1.1, 0.5), (9.0, 0.4)])],
+            vec![uav(0, 1.0, &[(1.0, 0.8), (20.0, 0.7)]), uav(1, 6.0, &[(9.0, 0.6)])],
+            vec![uav(0, 2.5, &[(20.0, 0.75)]), uav(1, 6.5, &[(9.0, 0.6), (1.0, 0.3)])],
+        ];
+        let mut records = logged(&steps, &config);
+        let report = replay(&records, &config).unwrap();
+        assert!(report.matched(), "{:?}", report.mismatches);
+        assert_eq!((report.steps, report.deltas), (3, 4));
+        // One confidence changed in the log: the J of that step and the Δ of both steps that use it differ.
+        records[1].uavs[1].found[0].confidence = 0.61;
+        let report = replay(&records, &config).unwrap();
+        let steps: Vec<u64> = report.mismatches.iter().map(|m| m.step).collect();
+        assert!(steps.contains(&1) && steps.contains(&2), "{:?}", report.mismatches);
+        assert!(report.mismatches.iter().any(|m| m.what == "j" && m.step == 1));
+    }
+}

@@ -1,0 +1,236 @@
+//! The sim-server's side of the lockstep as a state machine over plain data: no Zenoh, no async, no clock.
+//! It takes pose commands and spawn/despawn requests (untrusted bytes from the key they came on) and the
+//! agents' liveliness, applies joins and leaves at the step boundary, and hands out what one step publishes:
+//! each UAV's state and, for the live ones, its sensor frame, the ground truth, and the tick (published last,
+//! so that whoever sees it can fetch everything of the step).
+//!
+//! A UAV is live while its agent's liveliness token exists. A UAV whose agent died stays in the world,
+//! hovering, out of the lockstep; an agent restarted with the same id gets it back by asking to spawn again.
+
+use crate::camera::CameraSpec;
+use crate::dataset::sample_pose;
+use crate::truth;
+use crate::world::World;
+use convcao_proto::keys::Keys;
+use convcao_proto::messages::{DespawnRequest, GroundTruth, PoseCommand, SensorFrame, SpawnRequest, Tick, UavState};
+use convcao_proto::process::Membership;
+use convcao_proto::{Message, MonitorPose, Refusals, UavId};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::collections::{BTreeMap, BTreeSet};
+use tracing::info;
+
+/// The `[sim]` section of the run's file: how the world behaves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldSection {
+    /// Freeze the traffic where it stands after `warmup_steps`: a static scene, to tell the algorithm's
+    /// behaviour apart from the noise moving traffic puts into Δ.
+    pub frozen_traffic: bool,
+    /// Steps of traffic simulated before step 0 (the queues and flows build up).
+    pub warmup_steps: u32,
+}
+
+impl WorldSection {
+    /// The `[sim]` section's checks.
+    pub fn validate(&self) -> Result<(), convcao_proto::config::ConfigError> {
+        if self.warmup_steps > 100_000 {
+            return Err(convcao_proto::config::field_error(
+                "sim.warmup_steps",
+                format!("{} is outside 0..=100000", self.warmup_steps),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The world a run's simulator serves.
+#[derive(Debug, Clone, Copy)]
+pub struct WorldConfig {
+    pub seed: u64,
+    /// Operational area (0, 1, 2 for #1, #2, #3) where UAVs spawn when they do not ask for a pose.
+    pub area: usize,
+    pub camera: CameraSpec,
+    pub world: WorldSection,
+}
+
+/// Commands and spawns beyond this are out of the world, metres.
+const WORLD_LIMIT_M: f64 = crate::city::HALF_EXTENT_M + 200.0;
+
+pub struct Lockstep {
+    config: WorldConfig,
+    keys: Keys,
+    pub world: World,
+    membership: Membership,
+    pending_spawns: BTreeMap<UavId, SpawnRequest>,
+    pending_despawns: BTreeSet<UavId>,
+    pub refusals: Refusals,
+    /// UAVs spawned since the start.
+    pub spawned: u64,
+}
+
+impl Lockstep {
+    pub fn new(config: WorldConfig, keys: Keys) -> Self {
+        let mut world = World::new(config.seed, config.camera);
+        for _ in 0..config.world.warmup_steps {
+            world.traffic.advance(crate::world::STEP_S);
+        }
+        world.traffic_moves = !config.world.frozen_traffic;
+        Self {
+            config,
+            membership: Membership::new(keys.clone()),
+            keys,
+            world,
+            pending_spawns: BTreeMap::new(),
+            pending_despawns: BTreeSet::new(),
+            refusals: Refusals::default(),
+            spawned: 0,
+        }
+    }
+
+    fn decoded<M: Message>(&mut self, what: &str, key: &str, bytes: &[u8]) -> Option<(UavId, M)> {
+        let Ok(uav) = self.keys.uav_of(key) else {
+            self.refusals.refuse(what, key, "foreign_key");
+            return None;
+        };
+        self.refusals.decode(what, key, bytes).map(|m| (uav, m))
+    }
+
+    /// A pose command; returns the UAV whose command for the current step it is.
+    pub fn on_command(&mut self, key: &str, bytes: &[u8]) -> Option<UavId> {
+        let (uav, cmd) = self.decoded::<PoseCommand>("command", key, bytes)?;
+        let reason = if cmd.uav != uav {
+            "uav_mismatch"
+        } else if !self.world.uavs.contains_key(&uav) {
+            "unknown_uav"
+        } else if cmd.step != self.world.step {
+            "wrong_step"
+        } else if cmd.target.x.abs() > WORLD_LIMIT_M || cmd.target.y.abs() > WORLD_LIMIT_M {
+            "out_of_world"
+        } else {
+            self.world.uavs.get_mut(&uav).expect("checked").target = cmd.target;
+            return Some(uav);
+        };
+        self.refusals.refuse("command", key, reason);
+        None
+    }
+
+    /// A spawn request, applied at the next boundary.
+    pub fn on_spawn(&mut self, key: &str, bytes: &[u8]) {
+        let Some((uav, req)) = self.decoded::<SpawnRequest>("spawn", key, bytes) else { return };
+        if req.uav != uav {
+            self.refusals.refuse("spawn", key, "uav_mismatch");
+        } else if req.start.is_some_and(|p| p.x.abs() > WORLD_LIMIT_M || p.y.abs() > WORLD_LIMIT_M) {
+            self.refusals.refuse("spawn", key, "out_of_world");
+        } else {
+            self.pending_despawns.remove(&uav);
+            self.pending_spawns.insert(uav, req);
+        }
+    }
+
+    /// A despawn request, applied at the next boundary.
+    pub fn on_despawn(&mut self, key: &str, bytes: &[u8]) {
+        let Some((uav, req)) = self.decoded::<DespawnRequest>("despawn", key, bytes) else { return };
+        if req.uav != uav {
+            self.refusals.refuse("despawn", key, "uav_mismatch");
+        } else {
+            self.pending_spawns.remove(&uav);
+            self.pending_despawns.insert(uav);
+        }
+    }
+
+    /// A liveliness sample of an agent's token.
+    pub fn on_liveliness(&mut self, key: &str, up: bool) {
+        self.membership.on_sample(key, up, &mut self.refusals);
+    }
+
+    /// Whether the agent of `uav` is alive.
+    pub fn is_alive(&self, uav: &UavId) -> bool {
+        self.membership.contains(uav)
+    }
+
+    /// Joins and leaves take effect here, between steps.
+    pub fn apply_boundary(&mut self) {
+        for uav in std::mem::take(&mut self.pending_despawns) {
+            if self.world.despawn(uav) {
+                info!(%uav, "despawned");
+            }
+        }
+        for (uav, req) in std::mem::take(&mut self.pending_spawns) {
+            if self.world.uavs.contains_key(&uav) {
+                continue; // an agent back after a restart: its UAV is still here
+            }
+            let slot = req.slot.unwrap_or(uav.0.min(255));
+            let pose = req.start.unwrap_or_else(|| self.spawn_pose(uav, slot));
+            self.world.spawn(uav, slot, pose);
+            self.spawned += 1;
+            info!(%uav, slot, x = pose.x, y = pose.y, "spawned");
+        }
+    }
+
+    /// A start pose drawn from the seed and the UAV id: inside the area, clear of buildings and other UAVs.
+    fn spawn_pose(&self, uav: UavId, slot: u32) -> MonitorPose {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.config.seed ^ (0x5EED_u64 << 32) ^ uav.0 as u64);
+        let area = &self.world.city.areas[self.config.area];
+        let altitude = crate::world::altitude_of_slot(slot);
+        for _ in 0..1000 {
+            let p = sample_pose(&mut rng, area);
+            let clear = self.world.city.height_at(p.x, p.y, 3.0) < altitude - 2.0;
+            let apart = self.world.uavs.values().all(|u| u.pose.planar_distance(&p) > 4.0);
+            if clear && apart {
+                return p;
+            }
+        }
+        sample_pose(&mut rng, area)
+    }
+
+    /// UAVs in the world whose agents are alive.
+    pub fn live(&self) -> Vec<UavId> {
+        self.world.uavs.keys().copied().filter(|id| self.membership.contains(id)).collect()
+    }
+
+    /// The state of UAV `uav` at the current step.
+    pub fn state_of(&self, uav: UavId) -> Option<UavState> {
+        let u = self.world.uavs.get(&uav)?;
+        Some(UavState {
+            uav,
+            step: self.world.step,
+            pose: u.pose,
+            altitude: u.altitude,
+            velocity: u.velocity,
+            collided: u.collided,
+        })
+    }
+
+    /// The sensor frame of UAV `uav` at the current step, rendered with the step's `objects`.
+    pub fn frame_of(&self, uav: UavId, objects: &[crate::traffic::Object]) -> Option<SensorFrame> {
+        let u = self.world.uavs.get(&uav)?;
+        let camera = self.world.camera_of(u);
+        let frame = self.world.render(&camera, objects);
+        Some(SensorFrame {
+            uav,
+            step: self.world.step,
+            camera: camera.pose(),
+            intrinsics: camera.k,
+            rgb: frame.rgb,
+            depth: frame.depth,
+        })
+    }
+
+    /// Every object of interest at the current step, with the areas it lies in.
+    pub fn truth(&self, objects: &[crate::traffic::Object]) -> GroundTruth {
+        truth::in_areas(self.world.step, objects, &self.world.city.areas)
+    }
+
+    /// The tick of the current step for the `live` UAVs.
+    pub fn tick(&self, live: &[UavId]) -> Tick {
+        let step = self.world.step;
+        Tick { step, sim_time_s: step as f64 * crate::world::STEP_S, live: live.to_vec() }
+    }
+
+    /// Advances the world one step; returns the UAVs that collided.
+    pub fn advance(&mut self) -> u64 {
+        self.world.advance();
+        self.world.uavs.values().filter(|u| u.collided).count() as u64
+    }
+}

@@ -257,3 +257,109 @@ impl<D: Detector> AgentNode<D> {
         Ok(detections)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::detect::{BoxDetection, DetectorError};
+    use convcao_proto::messages::{CameraPose, Contribution, Intrinsics};
+    use convcao_proto::{ClassId, UavId};
+
+    /// A detector that sees one car in the middle of every frame, or fails when told to.
+    struct OneCar {
+        fail: bool,
+    }
+
+    impl Detector for OneCar {
+        fn detect(&mut self, _: &[u8], w: u32, h: u32) -> Result<Vec<BoxDetection>, DetectorError> {
+            if self.fail {
+                return Err(DetectorError::Model("told to fail".into()));
+            }
+            let (w, h) = (w as f32, h as f32);
+            Ok(vec![BoxDetection { class: ClassId::CAR, confidence: 0.8, bbox: [w * 0.4, h * 0.4, w * 0.6, h * 0.6] }])
+        }
+    }
+
+    fn frame(uav: u32, step: u64, x: f64) -> SensorFrame {
+        let (width, height) = (32, 24);
+        SensorFrame {
+            uav: UavId(uav),
+            step,
+            camera: CameraPose { position: Point3::new(x, 0.0, 14.0), yaw: 0.0, pitch: -0.785, roll: 0.0 },
+            intrinsics: Intrinsics { width, height, fx: 16.0, fy: 16.0, cx: 16.0, cy: 12.0 },
+            rgb: vec![0; (width * height * 3) as usize],
+            depth: vec![19.8; (width * height) as usize],
+        }
+    }
+
+    fn node(fail: bool) -> AgentNode<OneCar> {
+        AgentNode::new(UavId(1), &AgentFile::default(), OneCar { fail }).unwrap()
+    }
+
+    fn delta(step: u64, d: Option<f64>) -> StepContributions {
+        let pose = |x| MonitorPose::new(x, 0.0, 0.0);
+        StepContributions {
+            step,
+            score: 1.0,
+            contributions: vec![
+                Contribution { uav: UavId(0), pose: pose(-20.0), delta: Some(0.1) },
+                Contribution { uav: UavId(1), pose: pose(0.0), delta: d },
+            ],
+        }
+    }
+
+    #[test]
+    fn a_step_goes_from_frame_to_report_to_command() {
+        let mut n = node(false);
+        let FrameOutcome::Report(report) = n.on_frame(&frame(1, 0, 0.0)) else { panic!("no report") };
+        assert_eq!((report.uav, report.step, report.detections.len()), (UavId(1), 0, 1));
+        let point = report.detections[0].point;
+        assert!(point.x > 5.0 && point.z < 14.0, "the car lies ahead of and below the camera: {point:?}");
+        assert!(!n.on_contributions(&delta(1, Some(0.5))), "Δ of another step is not this step's");
+        assert!(n.on_contributions(&delta(0, None)));
+        let (command, line) = n.decide().unwrap();
+        assert_eq!((command.uav, command.step), (UavId(1), 0));
+        assert!(command.target.planar_distance(&report.pose) <= 3.5 * 1.1 + 1e-9, "{:?}", command.target);
+        assert!(!line.held && line.delta.is_none());
+        assert!(n.decide().is_none(), "one command per step");
+    }
+
+    #[test]
+    fn untrusted_frames_and_missing_deltas() {
+        let mut n = node(true);
+        assert_eq!(n.on_frame(&frame(2, 0, 0.0)), FrameOutcome::Refused);
+        let FrameOutcome::Report(report) = n.on_frame(&frame(1, 0, 0.0)) else { panic!("no report") };
+        assert!(report.detections.is_empty(), "a failed inference costs the detections, not the agent");
+        assert_eq!(n.on_frame(&frame(1, 0, 0.0)), FrameOutcome::Refused, "the same step twice");
+        // No Δ: hold.
+        let (command, line) = n.decide().unwrap();
+        assert!(line.held && command.target == report.pose);
+        let counts = &n.refusals_mut().counts;
+        for reason in ["frame:uav_mismatch", "frame:repeated_step", "detector:error"] {
+            assert_eq!(counts.get(reason), Some(&1), "{reason}: {counts:?}");
+        }
+        // A newer frame before Δ: the step is abandoned without a command.
+        let _ = n.on_frame(&frame(1, 1, 0.0));
+        let line = n.abandon().unwrap();
+        assert!(line.held && line.step == 1);
+        assert_eq!(n.on_frame(&frame(1, 200, 0.0)), FrameOutcome::RunOver);
+    }
+
+    #[test]
+    fn the_same_inputs_give_the_same_decisions() {
+        let fly = || {
+            let mut n = node(false);
+            let mut x = 0.0;
+            (0..20)
+                .map(|k| {
+                    let _ = n.on_frame(&frame(1, k, x));
+                    n.on_contributions(&delta(k, (k > 0).then_some((x * 0.3).sin())));
+                    let (command, _) = n.decide().unwrap();
+                    x = command.target.x;
+                    command.target
+                })
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(fly(), fly());
+    }
+}

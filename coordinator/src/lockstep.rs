@@ -257,3 +257,103 @@ pub fn score_uavs(
     }
     Ok((report.j, report.unique_objects, report.detections, now))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use convcao_proto::keys::{Role, RunName};
+    use convcao_proto::messages::Detection;
+    use convcao_proto::{ClassId, MonitorPose, Point3, encode};
+
+    fn keys() -> Keys {
+        Keys::new(&RunName::new("t").unwrap())
+    }
+
+    fn tick(step: u64, live: &[u32]) -> Vec<u8> {
+        encode(&Tick { step, sim_time_s: step as f64 * 2.0, live: live.iter().map(|&i| UavId(i)).collect() })
+    }
+
+    fn report(uav: u32, step: u64, x: f64) -> Vec<u8> {
+        let car = Detection { class: ClassId::CAR, confidence: 0.9, point: Point3::new(x, 3.0, 0.7) };
+        encode(&DetectionReport {
+            uav: UavId(uav),
+            step,
+            pose: MonitorPose::new(x, 0.0, 0.0),
+            altitude: 14.0,
+            detections: vec![car],
+        })
+    }
+
+    fn two_members(log: &[StepRecord]) -> Lockstep {
+        let k = keys();
+        let mut l = Lockstep::new(k.clone(), 10, ContributionConfig::default(), log);
+        l.on_liveliness(&k.alive(Role::Agent, 0), true);
+        l.on_liveliness(&k.alive(Role::Agent, 1), true);
+        l
+    }
+
+    #[test]
+    fn a_step_is_scored_once_every_member_reported() {
+        let k = keys();
+        let mut l = two_members(&[]);
+        let now = Instant::now();
+        assert!(l.on_tick(&k.tick(), &tick(0, &[0, 1]), now).unwrap().is_none());
+        l.on_report(&k.detections(UavId(0)), &report(0, 0, 0.0));
+        assert!(!l.ready(), "still waiting for UAV 1");
+        assert_eq!(l.waiting(), BTreeSet::from([UavId(1)]));
+        l.on_report(&k.detections(UavId(1)), &report(1, 0, 10.0));
+        assert!(l.ready());
+        let s = l.score(now).unwrap().unwrap();
+        assert_eq!((s.record.step, s.record.unique_objects, s.record.uavs.len()), (0, 2, 2));
+        assert!(s.message.contributions.iter().all(|c| c.delta.is_none()), "no previous step yet");
+        assert_eq!(s.record.joined, vec![UavId(0), UavId(1)]);
+        // Step 1: both have a previous step now, so both get a Δ.
+        l.on_tick(&k.tick(), &tick(1, &[0, 1]), now).unwrap();
+        l.on_report(&k.detections(UavId(0)), &report(0, 1, 1.0));
+        l.on_report(&k.detections(UavId(1)), &report(1, 1, 10.0));
+        let s = l.score(now).unwrap().unwrap();
+        assert!(s.record.uavs.iter().all(|u| u.delta.is_some()));
+        assert_eq!(l.next_step(), 2);
+    }
+
+    #[test]
+    fn untrusted_reports_are_refused_and_counted() {
+        let k = keys();
+        let mut l = two_members(&[]);
+        l.on_tick(&k.tick(), &tick(3, &[0, 1]), Instant::now()).unwrap();
+        l.on_report(&k.detections(UavId(1)), &report(0, 3, 0.0)); // UAV 0's report on UAV 1's key
+        l.on_report(&k.detections(UavId(0)), &report(0, 2, 0.0)); // a past step
+        l.on_report(&k.detections(UavId(0)), &report(0, u64::MAX, 0.0)); // far ahead, no overflow
+        l.on_report("convcao/other/uav/0/detections", &report(0, 3, 0.0));
+        l.on_report(&k.detections(UavId(0)), b"nonsense");
+        let counts = &l.refusals_mut().counts;
+        for reason in ["uav_mismatch", "stale_step", "future_step", "foreign_key", "bad_magic"] {
+            assert_eq!(counts.get(&format!("detections:{reason}")), Some(&1), "{reason}: {counts:?}");
+        }
+        assert_eq!(l.waiting().len(), 2, "nothing refused counts as a report");
+        // Step numbers at the end of the range are no overflow.
+        let mut l = two_members(&[]);
+        l.on_tick(&k.tick(), &tick(u64::MAX, &[0]), Instant::now()).unwrap();
+        l.on_tick(&k.tick(), &tick(0, &[0]), Instant::now()).unwrap();
+    }
+
+    #[test]
+    fn a_restarted_coordinator_has_the_previous_step_for_its_first_delta() {
+        let k = keys();
+        let mut first = two_members(&[]);
+        let now = Instant::now();
+        first.on_tick(&k.tick(), &tick(0, &[0, 1]), now).unwrap();
+        first.on_report(&k.detections(UavId(0)), &report(0, 0, 0.0));
+        first.on_report(&k.detections(UavId(1)), &report(1, 0, 10.0));
+        let logged = first.score(now).unwrap().unwrap().record;
+        let mut again = two_members(std::slice::from_ref(&logged));
+        assert_eq!(again.next_step(), 1);
+        again.on_tick(&k.tick(), &tick(1, &[0, 1]), now).unwrap();
+        again.on_report(&k.detections(UavId(0)), &report(0, 1, 1.0));
+        again.on_report(&k.detections(UavId(1)), &report(1, 1, 10.0));
+        let s = again.score(now).unwrap().unwrap();
+        assert!(s.record.resumed);
+        assert!(s.record.uavs.iter().all(|u| u.delta.is_some()), "Δ right after the restart: {:?}", s.record.uavs);
+        assert!(s.record.joined.is_empty(), "the members carried over from the log");
+    }
+}

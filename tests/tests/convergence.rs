@@ -20,6 +20,8 @@ async fn fly(name: &str) -> Vec<f64> {
     let records = swarm.records();
     assert_eq!(records.len(), 60);
     assert!(records.iter().all(|r| r.missing.is_empty() && r.members.len() == 4), "every step had every UAV");
+    let replayed = convcao_deploy::replay::replay_dir(&swarm.dir).expect("the run replays");
+    assert!(replayed.matched() && replayed.steps == 60, "the log does not reproduce itself: {:?}", replayed.mismatches);
     records.iter().map(|r| r.j).collect()
 }
 

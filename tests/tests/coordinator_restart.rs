@@ -24,6 +24,8 @@ async fn a_restarted_coordinator_continues_from_its_log() {
     let resumed: Vec<_> = records.iter().filter(|r| r.resumed).collect();
     assert_eq!(resumed.len(), 1, "one step marks the restart");
     assert!(resumed[0].step as usize >= before, "it continued after the last logged step");
+    // The log gave the restarted coordinator the previous step's detections: Δ at once.
+    assert!(resumed[0].uavs.iter().all(|u| u.delta.is_some()), "a step without Δ after the restart: {:?}", resumed[0]);
     assert!(records.windows(2).all(|w| w[1].step > w[0].step), "steps only increase: nothing scored twice");
     assert_eq!(records.last().unwrap().step, steps - 1, "the run finished");
     assert!(records.len() as u64 > steps - 10, "few steps were lost to the restart ({} logged)", records.len());

@@ -133,7 +133,7 @@ mod tests {
         assert_eq!(inbox.recv().await, Some(1));
         assert_eq!(inbox.recv().await, Some(3));
         // Room again once the loop has taken what was queued.
-        assert!(tx.push(6, 100));
+        assert!(tx.push(6, 60));
         assert_eq!(inbox.recv().await, Some(6));
         inbox.drain_drops(&mut refusals);
         assert_eq!(refusals.counts.get("inbox:full"), Some(&2), "drained counts are not counted twice");

@@ -53,7 +53,7 @@ impl Estimator {
     }
 }
 
-pub fn ridge_solve(phi: &DMatrix<f64>, y: &DVector<f64>, lambda: f64) -> Option<DVector<f64>> {
+fn ridge_solve(phi: &DMatrix<f64>, y: &DVector<f64>, lambda: f64) -> Option<DVector<f64>> {
     let mut normal = phi.tr_mul(phi);
     for i in 1..normal.nrows() {
         normal[(i, i)] += lambda;
@@ -144,22 +144,4 @@ mod tests {
         let empty = Estimator::fit(Basis::new(&BasisConfig::default(), reference, &[], 1.0, 1.0), &[], 1e-3);
         assert_eq!(empty.predict(&reference), 0.0);
     }
-}
-
-/// The same ridge solve on faer, for the comparison in `benches/decision.rs`.
-pub fn ridge_solve_faer(phi: &DMatrix<f64>, y: &DVector<f64>, lambda: f64) -> Option<DVector<f64>> {
-    use faer::linalg::solvers::Solve;
-    let (n, p) = phi.shape();
-    let a = faer::Mat::<f64>::from_fn(n, p, |i, j| phi[(i, j)]);
-    let b = faer::Mat::<f64>::from_fn(n, 1, |i, _| y[i]);
-    let mut normal = a.transpose() * &a;
-    for i in 1..p {
-        normal[(i, i)] += lambda;
-    }
-    normal[(0, 0)] += 1e-12 * lambda.max(1.0);
-    let rhs = a.transpose() * &b;
-    let llt = normal.llt(faer::Side::Lower).ok()?;
-    let x = llt.solve(&rhs);
-    let theta = DVector::from_iterator(p, (0..p).map(|i| x[(i, 0)]));
-    theta.iter().all(|v| v.is_finite()).then_some(theta)
 }

@@ -62,6 +62,8 @@ pub enum NetError {
     BadLease(u64),
     #[error("zenoh configuration: {0}")]
     Zenoh(String),
+    #[error("{0}")]
+    Open(String),
 }
 
 fn check_endpoint(e: &str) -> Result<(), NetError> {
@@ -100,7 +102,7 @@ impl NetConfig {
 
     /// Opens a session.
     pub async fn open(&self) -> Result<zenoh::Session, NetError> {
-        zenoh::open(self.zenoh()?).await.map_err(|e| NetError::Zenoh(e.to_string()))
+        zenoh::open(self.zenoh()?).await.map_err(|e| NetError::Open(e.to_string()))
     }
 
     /// The Zenoh configuration for this process.

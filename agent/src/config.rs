@@ -5,6 +5,7 @@ use crate::detect::DetectorConfig;
 use crate::detect::localise::LocaliseConfig;
 use crate::{CaoParams, ConstraintConfig};
 use convcao_proto::config::{Common, ConfigError, field_error};
+use convcao_proto::process::RunFile;
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -18,9 +19,13 @@ pub struct AgentFile {
     pub localise: LocaliseConfig,
 }
 
-impl AgentFile {
+impl RunFile for AgentFile {
+    fn common_mut(&mut self) -> &mut Common {
+        &mut self.common
+    }
+
     /// Every section the agent reads. The model file itself is checked when the detector loads it.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    fn validate(&self) -> Result<(), ConfigError> {
         self.common.validate()?;
         self.algorithm.validate().map_err(|e| field_error(&format!("algorithm.{}", e.field), e.reason))?;
         self.constraints.validate()?;
@@ -31,16 +36,6 @@ impl AgentFile {
             other => field_error("detector.model", other.to_string()),
         })?;
         self.localise.validate()
-    }
-}
-
-impl convcao_proto::process::RunFile for AgentFile {
-    fn common_mut(&mut self) -> &mut Common {
-        &mut self.common
-    }
-
-    fn validate(&self) -> Result<(), ConfigError> {
-        AgentFile::validate(self)
     }
 }
 

@@ -3,6 +3,7 @@
 
 use crate::counterfactual::{ContributionConfig, DeltaMode};
 use convcao_proto::config::{Common, ConfigError, check_range};
+use convcao_proto::process::RunFile;
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -26,20 +27,14 @@ impl ContributionConfig {
     }
 }
 
-impl CoordinatorFile {
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        self.common.validate()?;
-        self.coordinator.validate()
-    }
-}
-
-impl convcao_proto::process::RunFile for CoordinatorFile {
+impl RunFile for CoordinatorFile {
     fn common_mut(&mut self) -> &mut Common {
         &mut self.common
     }
 
     fn validate(&self) -> Result<(), ConfigError> {
-        CoordinatorFile::validate(self)
+        self.common.validate()?;
+        self.coordinator.validate()
     }
 }
 

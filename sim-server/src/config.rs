@@ -4,6 +4,7 @@
 use crate::camera::CameraSpec;
 use crate::lockstep::WorldSection;
 use convcao_proto::config::{Common, ConfigError, field_error};
+use convcao_proto::process::RunFile;
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -15,21 +16,15 @@ pub struct SimFile {
     pub sim: WorldSection,
 }
 
-impl SimFile {
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        self.common.validate()?;
-        self.camera.validate().map_err(|e| field_error(&format!("camera.{}", e.field), e.reason))?;
-        self.sim.validate()
-    }
-}
-
-impl convcao_proto::process::RunFile for SimFile {
+impl RunFile for SimFile {
     fn common_mut(&mut self) -> &mut Common {
         &mut self.common
     }
 
     fn validate(&self) -> Result<(), ConfigError> {
-        SimFile::validate(self)
+        self.common.validate()?;
+        self.camera.validate().map_err(|e| field_error(&format!("camera.{}", e.field), e.reason))?;
+        self.sim.validate()
     }
 }
 

@@ -9,6 +9,7 @@ use convcao_agent::detect::localise::LocaliseConfig;
 use convcao_agent::{CaoParams, ConstraintConfig};
 use convcao_coordinator::{ContributionConfig, CoordinatorFile};
 use convcao_proto::config::{self, Common, ConfigError, RunSection, TimeoutSection, ZenohSection, field_error};
+use convcao_proto::process::RunFile;
 use convcao_sim::camera::CameraSpec;
 use convcao_sim::config::SimFile;
 use convcao_sim::lockstep::WorldSection;

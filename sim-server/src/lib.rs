@@ -4,11 +4,12 @@
 //! - [`traffic`], [`objects`]: vehicles, pedestrians and parked cars;
 //! - [`dynamics`], [`world`]: multirotors at fixed altitudes, collisions, the clock;
 //! - [`camera`], [`render`], [`solid`]: pinhole cameras and the CPU rasteriser (RGB, depth, object ids);
-//! - [`truth`]: ground truth for evaluation only; [`map`], [`image_io`]: pictures;
+//! - [`truth`]: ground truth for evaluation only; [`census`]: the objects of interest per area; [`map`], [`image_io`]: pictures;
 //! - [`lockstep`]: the simulator's side of the swarm's lockstep, as a state machine (no Zenoh);
 //!   [`server`] runs it on Zenoh; [`config`]: its sections of the run's file.
 
 pub mod camera;
+pub mod census;
 pub mod city;
 pub mod config;
 pub mod dataset;

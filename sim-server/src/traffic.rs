@@ -1,5 +1,6 @@
 //! Traffic: vehicles driving the lanes, queuing at traffic lights and yielding at the roundabout;
-//! pedestrians walking the sidewalks and over the zebra crossings; vehicles parked in lots and driveways.
+//! pedestrians walking the sidewalks and over the zebra crossings; vehicles parked in lots, driveways and
+//! kerbside bays, and people standing at bus stops, shop fronts and in courtyards.
 //! Seeded and deterministic.
 //!
 //! Every road carries two lanes each way (right-hand traffic). Each lane has its own seeded demand, so some
@@ -106,6 +107,7 @@ pub struct Traffic {
     pub lanes: Vec<Lane>,
     vehicles: Vec<Vehicle>,
     pedestrians: Vec<Pedestrian>,
+    /// Objects that never move: parked vehicles and people standing still.
     parked: Vec<Object>,
     light_offsets: Vec<f64>,
     rng: ChaCha8Rng,
@@ -189,6 +191,13 @@ impl Traffic {
         }
         let light_offsets =
             (0..(2 * ROADS_PER_SIDE as usize + 1).pow(2)).map(|_| rng.random_range(0.0..2.0 * PHASE_S)).collect();
+        // People standing still: at bus stops, shop fronts and in courtyards.
+        for spot in &city.standing_spots {
+            let id = take_id();
+            let shirt = [rng.random_range(20..250), rng.random_range(20..250), rng.random_range(20..250)];
+            let solids = pedestrian_solids(spot.x, spot.y, spot.yaw, shirt, id);
+            parked.push(Object { id, class: ClassId::PERSON, solids });
+        }
         Self { lanes, vehicles, pedestrians, parked, light_offsets, rng, time_s: 0.0 }
     }
 
@@ -302,6 +311,12 @@ impl Traffic {
     }
 
     /// Every object of interest now.
+    /// How many objects never move (parked vehicles, people standing still); they come first in
+    /// [`Traffic::objects`].
+    pub fn static_count(&self) -> usize {
+        self.parked.len()
+    }
+
     pub fn objects(&self) -> Vec<Object> {
         let mut out = self.parked.clone();
         for v in &self.vehicles {

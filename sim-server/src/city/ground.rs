@@ -74,6 +74,9 @@ pub fn surface(city: &City, x: f64, y: f64) -> Surface {
                 let stall = (x - lo[0] - 0.2).rem_euclid(2.6) < 0.12 && (y - lo[1]).rem_euclid(12.0) < 6.0;
                 return if stall { Surface::StallLine } else { Surface::Parking };
             }
+            if let Some(line) = super::street::bay_at(block, x, y) {
+                return if line { Surface::StallLine } else { Surface::Parking };
+            }
             match block.district {
                 District::Mixed | District::Office => Surface::Courtyard,
                 District::SemiUrban | District::Park => Surface::Grass,

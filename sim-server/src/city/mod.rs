@@ -6,9 +6,11 @@
 //! the roundabout sits at the origin.
 
 mod ground;
+pub mod street;
 
 pub use ground::Surface;
 pub(crate) use ground::noise;
+pub use street::StandingSpot;
 
 /// Colour of the ground at (x, y).
 pub fn ground_color(city: &City, x: f64, y: f64) -> [u8; 3] {
@@ -51,6 +53,8 @@ pub struct Block {
     pub district: District,
     /// Parking lots in the block (min, max corners).
     pub parking: Vec<([f64; 2], [f64; 2])>,
+    /// Kerbside bays along the block's sides (min, max corners), see [`street`].
+    pub bays: Vec<([f64; 2], [f64; 2])>,
 }
 
 impl Block {
@@ -78,6 +82,8 @@ pub struct City {
     /// Buildings, tree parts and other static solids.
     pub solids: Vec<Solid>,
     pub parking_spots: Vec<ParkingSpot>,
+    /// Where people stand still (bus stops, shop fronts, courtyards).
+    pub standing_spots: Vec<StandingSpot>,
     /// The paper's operational areas #1, #2, #3.
     pub areas: [OperationalArea; 3],
 }
@@ -88,14 +94,21 @@ impl City {
         let mut blocks = Vec::new();
         let mut solids = Vec::new();
         let mut parking_spots = Vec::new();
+        let mut standing_spots = Vec::new();
+        // Street life from a stream of its own: the buildings of a seed stay where they were.
+        let mut street_rng = ChaCha8Rng::seed_from_u64(seed ^ 0x57_EE7_11FE);
         for bx in -ROADS_PER_SIDE..ROADS_PER_SIDE {
             for by in -ROADS_PER_SIDE..ROADS_PER_SIDE {
                 let district = district_of(bx, by, &mut rng);
-                let mut block = Block { index: (bx, by), district, parking: Vec::new() };
+                let mut block = Block { index: (bx, by), district, parking: Vec::new(), bays: Vec::new() };
                 match district {
                     District::Office => office(&mut block, &mut rng, &mut solids, &mut parking_spots),
                     District::SemiUrban => semi_urban(&block, &mut rng, &mut solids, &mut parking_spots),
-                    District::Mixed => mixed(&block, &mut rng, &mut solids),
+                    District::Mixed => {
+                        mixed(&block, &mut rng, &mut solids);
+                        street::kerbside_bays(&mut block, &mut street_rng, &mut parking_spots);
+                        street::standing_people(&block, &mut street_rng, &mut standing_spots);
+                    }
                     District::Park => park(&block, &mut rng, &mut solids),
                 }
                 blocks.push(block);
@@ -103,7 +116,7 @@ impl City {
         }
         street_trees(&mut rng, &mut solids);
         tree(&mut solids, 0.0, 0.0, 1.4); // the roundabout's island
-        Self { seed, blocks, solids, parking_spots, areas: convcao_proto::paper_areas() }
+        Self { seed, blocks, solids, parking_spots, standing_spots, areas: convcao_proto::paper_areas() }
     }
 
     /// The block containing (x, y), if any.
@@ -190,7 +203,10 @@ fn semi_urban(block: &Block, rng: &mut impl Rng, solids: &mut Vec<Solid>, spots:
 
 /// Buildings along the block's edge around a courtyard, heights from 6 to 35 m.
 fn mixed(block: &Block, rng: &mut impl Rng, solids: &mut Vec<Solid>) {
+    // The buildings stand back behind the kerbside bays and the shop frontage.
     let (lo, hi) = block.interior();
+    let back = street::setback_m();
+    let (lo, hi) = ([lo[0] + back, lo[1] + back], [hi[0] - back, hi[1] - back]);
     let near_centre = block.index.0.abs().max(block.index.1.abs()) <= 1;
     let per_side = rng.random_range(2..=3);
     let depth = rng.random_range(12.0..18.0);

@@ -1,7 +1,8 @@
 //! `sim-server`: the embedded city simulator. `run` serves a swarm run's world on Zenoh; `serve` does the same
 //! stand-alone with explicit endpoints; `snapshot` renders one view and writes what a person wants to look at;
-//! `dataset` writes labelled frames for training a detector.
+//! `dataset` writes labelled frames for training a detector; `census` counts the objects of interest per area.
 
+mod census;
 mod dataset;
 mod serve;
 mod snapshot;
@@ -33,6 +34,9 @@ enum Command {
     /// Write N frames with YOLO labels (images/, labels/, depth/, classes.txt) into DIR, from poses sampled in
     /// the three areas as the swarm would fly them, traffic moving between frames.
     Dataset(dataset::DatasetArgs),
+    /// Count the objects of interest in each operational area of a few cities: cars, trucks, people, and how
+    /// many never move (parked vehicles, people standing still).
+    Census(census::CensusArgs),
 }
 
 /// Image size of the UAV cameras.
@@ -60,5 +64,6 @@ fn main() -> ExitCode {
         Command::Serve(args) => serve::serve(&args),
         Command::Run(args) => serve::run(&args),
         Command::Dataset(args) => dataset::run(&args),
+        Command::Census(args) => census::run(&args),
     })
 }

@@ -1,0 +1,143 @@
+//! Street life that stays put: cars parked along the kerbs of the mixed blocks, people waiting at bus stops,
+//! standing in front of the shops and gathered in the courtyards. This is what the paper's CityEnv has and a
+//! city of moving traffic alone lacks: objects that are still there when a UAV comes back, so that where to
+//! look can be learned.
+//!
+//! Kerbside bays run along the inside of the sidewalk on every side of a mixed block (the buildings stand back
+//! behind them), one parallel-parking place every [`BAY_PITCH_M`]; there is no bay within [`CORNER_CLEAR_M`]
+//! of a block corner (the junction and its zebra crossings) nor near the roundabout, and some places are
+//! driveways. Drawn from a stream of its own, so the buildings of a seed do not change with it.
+
+use super::{Block, ParkingSpot, ROAD_HALF_WIDTH_M, SIDEWALK_M};
+use rand::{Rng, RngExt};
+use std::f64::consts::PI;
+
+/// Depth of a kerbside bay, metres (a car is 1.8 m wide).
+pub const BAY_DEPTH_M: f64 = 2.6;
+/// Length of one parallel-parking place, metres.
+pub const BAY_PITCH_M: f64 = 6.0;
+/// No bay this close to a block corner, metres.
+pub const CORNER_CLEAR_M: f64 = 8.0;
+/// Frontage between the bays and the buildings, where people stand at the shop fronts, metres.
+pub const FRONTAGE_M: f64 = 1.6;
+/// No bay or bus stop this close to the centre of the roundabout, metres.
+const ROUNDABOUT_CLEAR_M: f64 = 26.0;
+/// Share of the places that are driveways instead.
+const DRIVEWAY_SHARE: f64 = 0.15;
+
+/// Where a person stands still: position and the way they face.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StandingSpot {
+    pub x: f64,
+    pub y: f64,
+    pub yaw: f64,
+}
+
+/// How far the mixed block's buildings stand back from its interior edge.
+pub fn setback_m() -> f64 {
+    BAY_DEPTH_M + FRONTAGE_M
+}
+
+/// The four sides of a block's interior: (start corner, unit direction along the side, inward normal, length).
+fn sides(block: &Block) -> [([f64; 2], [f64; 2], [f64; 2], f64); 4] {
+    let (lo, hi) = block.interior();
+    let (w, h) = (hi[0] - lo[0], hi[1] - lo[1]);
+    [
+        ([lo[0], lo[1]], [1.0, 0.0], [0.0, 1.0], w),  // south side, along x
+        ([lo[0], hi[1]], [1.0, 0.0], [0.0, -1.0], w), // north
+        ([lo[0], lo[1]], [0.0, 1.0], [1.0, 0.0], h),  // west, along y
+        ([hi[0], lo[1]], [0.0, 1.0], [-1.0, 0.0], h), // east
+    ]
+}
+
+/// Kerbside bays of a mixed block: the bay rectangles (for the ground) and the parking places in them.
+pub fn kerbside_bays(block: &mut Block, rng: &mut impl Rng, spots: &mut Vec<ParkingSpot>) {
+    for (start, along, inward, length) in sides(block) {
+        let mid = BAY_DEPTH_M / 2.0;
+        let (a, b) = (CORNER_CLEAR_M, length - CORNER_CLEAR_M);
+        let p = |s: f64, d: f64| [start[0] + along[0] * s + inward[0] * d, start[1] + along[1] * s + inward[1] * d];
+        let (c0, c1) = (p(a, 0.0), p(b, BAY_DEPTH_M));
+        let rect = ([c0[0].min(c1[0]), c0[1].min(c1[1])], [c0[0].max(c1[0]), c0[1].max(c1[1])]);
+        block.bays.push(rect);
+        let yaw = along[1].atan2(along[0]) + if rng.random::<bool>() { 0.0 } else { PI };
+        let mut s = a + BAY_PITCH_M / 2.0;
+        while s + BAY_PITCH_M / 2.0 <= b + 1e-9 {
+            let [x, y] = p(s, mid);
+            if x.hypot(y) > ROUNDABOUT_CLEAR_M && rng.random::<f64>() >= DRIVEWAY_SHARE {
+                spots.push(ParkingSpot { x, y, yaw });
+            }
+            s += BAY_PITCH_M;
+        }
+    }
+}
+
+/// People who stand still around a mixed block: a bus stop on one of its sidewalks (some blocks), a few at
+/// the shop fronts, and a group in the courtyard.
+pub fn standing_people(block: &Block, rng: &mut impl Rng, out: &mut Vec<StandingSpot>) {
+    let (lo, hi) = block.interior();
+    let face = |inward: [f64; 2]| (-inward[1]).atan2(-inward[0]); // towards the street
+    let sides = sides(block);
+    // A bus stop: a small crowd on the sidewalk, mid-side.
+    if rng.random::<f64>() < 0.5 {
+        let (start, along, inward, length) = sides[rng.random_range(0..4)];
+        let s = length / 2.0 + rng.random_range(-8.0..8.0);
+        let back = SIDEWALK_M * 0.3; // on the sidewalk, nearer the block than the walkers' line
+        for _ in 0..rng.random_range(2..=6) {
+            let (u, d) = (s + rng.random_range(-2.5..2.5), -back + rng.random_range(-0.3..0.3));
+            let (x, y) = (start[0] + along[0] * u + inward[0] * d, start[1] + along[1] * u + inward[1] * d);
+            if x.hypot(y) > ROUNDABOUT_CLEAR_M {
+                out.push(StandingSpot { x, y, yaw: face(inward) + rng.random_range(-0.5..0.5) });
+            }
+        }
+    }
+    // Shop fronts: people on the frontage between the bays and the buildings.
+    for (start, along, inward, length) in sides {
+        for _ in 0..rng.random_range(0..=2) {
+            let u = rng.random_range(CORNER_CLEAR_M..length - CORNER_CLEAR_M);
+            let d = BAY_DEPTH_M + FRONTAGE_M * 0.5;
+            let (x, y) = (start[0] + along[0] * u + inward[0] * d, start[1] + along[1] * u + inward[1] * d);
+            out.push(StandingSpot { x, y, yaw: face(inward) + PI + rng.random_range(-1.0..1.0) });
+        }
+    }
+    // A group in the courtyard, around its middle (the courtyard tree stands 6 m east of it).
+    let (cx, cy) = ((lo[0] + hi[0]) / 2.0 - 4.0, (lo[1] + hi[1]) / 2.0);
+    for _ in 0..rng.random_range(2..=7) {
+        let (x, y) = (cx + rng.random_range(-4.0..3.0), cy + rng.random_range(-5.0..5.0));
+        out.push(StandingSpot { x, y, yaw: rng.random_range(-PI..PI) });
+    }
+}
+
+/// Whether (x, y) lies on a kerbside bay of `block`, and on one of its stall lines.
+pub fn bay_at(block: &Block, x: f64, y: f64) -> Option<bool> {
+    let (lo, hi) = block.bays.iter().find(|(lo, hi)| (lo[0]..hi[0]).contains(&x) && (lo[1]..hi[1]).contains(&y))?;
+    let along_x = hi[0] - lo[0] > hi[1] - lo[1];
+    let s = if along_x { x - lo[0] } else { y - lo[1] };
+    Some(s.rem_euclid(BAY_PITCH_M) < 0.12)
+}
+
+/// The distance from the road centreline to the inside of the sidewalk, where the bays begin, metres.
+pub const KERB_TO_BAY_M: f64 = ROAD_HALF_WIDTH_M + SIDEWALK_M;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::city::{BLOCK_PITCH_M, City, District};
+
+    #[test]
+    fn bays_keep_clear_of_junctions_and_the_roundabout() {
+        let city = City::generate(4);
+        let mixed = city.blocks.iter().filter(|b| b.district == District::Mixed).count();
+        let on_bay = |x: f64, y: f64| city.block_at(x, y).is_some_and(|b| bay_at(b, x, y).is_some());
+        let kerbside: Vec<_> = city.parking_spots.iter().filter(|s| on_bay(s.x, s.y)).collect();
+        assert!(kerbside.len() > 15 * mixed, "{} kerbside places on {mixed} mixed blocks", kerbside.len());
+        for spot in kerbside {
+            let off = |v: f64| (v - (v / BLOCK_PITCH_M).round() * BLOCK_PITCH_M).abs();
+            let near_junction =
+                off(spot.x) < KERB_TO_BAY_M + CORNER_CLEAR_M && off(spot.y) < KERB_TO_BAY_M + CORNER_CLEAR_M;
+            assert!(!near_junction, "a car parked at a junction: {spot:?}");
+            assert!(spot.x.hypot(spot.y) > ROUNDABOUT_CLEAR_M - 1e-9, "a car parked at the roundabout: {spot:?}");
+        }
+        let people = city.standing_spots.len();
+        assert!(people > 5 * mixed, "{people} people standing around {mixed} mixed blocks");
+    }
+}

@@ -96,7 +96,7 @@ impl City {
         let mut parking_spots = Vec::new();
         let mut standing_spots = Vec::new();
         // Street life from a stream of its own: the buildings of a seed stay where they were.
-        let mut street_rng = ChaCha8Rng::seed_from_u64(seed ^ 0x57_EE7_11FE);
+        let mut street_rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0005_7EE7_11FE);
         for bx in -ROADS_PER_SIDE..ROADS_PER_SIDE {
             for by in -ROADS_PER_SIDE..ROADS_PER_SIDE {
                 let district = district_of(bx, by, &mut rng);

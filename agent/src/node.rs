@@ -63,6 +63,18 @@ struct Open {
     delta: Option<Option<f64>>,
 }
 
+/// How the node turns Δ into its next pose: Algorithm 2, or one of the baselines it is compared with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Steering {
+    /// Algorithm 2: the estimator's best candidate.
+    #[default]
+    Estimator,
+    /// The random-walk baseline: a uniformly chosen valid candidate, drawn the same way.
+    Uniform,
+    /// The stay baseline: the UAV holds its start pose.
+    Stay,
+}
+
 /// The agent's random stream: the run's seed mixed with its id.
 pub fn agent_seed(run_seed: u64, uav: UavId) -> u64 {
     run_seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(uav.0 as u64 + 1)
@@ -83,6 +95,7 @@ pub struct AgentNode<D> {
     last_step: Option<u64>,
     open: Option<Open>,
     refusals: Refusals,
+    steering: Steering,
 }
 
 impl<D: Detector> AgentNode<D> {
@@ -108,7 +121,14 @@ impl<D: Detector> AgentNode<D> {
             last_step: None,
             open: None,
             refusals: Refusals::default(),
+            steering: Steering::default(),
         })
+    }
+
+    /// The rule that turns Δ into the next pose (Algorithm 2 unless a baseline is being measured).
+    pub fn with_steering(mut self, steering: Steering) -> Self {
+        self.steering = steering;
+        self
     }
 
     pub fn uav(&self) -> UavId {
@@ -154,14 +174,7 @@ impl<D: Detector> AgentNode<D> {
         }
         self.last_step = Some(frame.step);
         let pose = MonitorPose::new(frame.camera.position.x, frame.camera.position.y, frame.camera.yaw);
-        let detections = match self.sense(frame) {
-            Ok(d) => d,
-            Err(e) => {
-                tracing::warn!(uav = %self.uav, step = frame.step, "detection failed: {e}");
-                self.refusals.refuse("detector", "-", "error");
-                Vec::new()
-            }
-        };
+        let detections = self.sense(frame);
         self.open = Some(Open {
             step: frame.step,
             pose,
@@ -207,7 +220,18 @@ impl<D: Detector> AgentNode<D> {
                     altitude_m: open.altitude,
                     others: &self.others,
                 };
-                let decision = self.cao.decide(open.pose, &constraints);
+                let decision = match self.steering {
+                    Steering::Estimator => self.cao.decide(open.pose, &constraints),
+                    Steering::Uniform => self.cao.decide_uniformly(open.pose, &constraints),
+                    Steering::Stay => crate::Decision {
+                        target: open.pose,
+                        held: true,
+                        predicted: f64::NAN,
+                        alpha: 0.0,
+                        valid: 0,
+                        rejected: Vec::new(),
+                    },
+                };
                 (decision.target, decision.held, delta)
             }
             None => {
@@ -217,6 +241,48 @@ impl<D: Detector> AgentNode<D> {
         };
         let command = PoseCommand { uav: self.uav, step: open.step, target };
         Some((command, self.line(&open, delta, target, held)))
+    }
+
+    /// Up to `count` valid poses for the next step around the open step's pose, drawn as Algorithm 2 draws
+    /// its candidates and checked against this UAV's constraints: what a centralised search (the
+    /// semi-exhaustive baseline) chooses from. Empty when no step is open.
+    pub fn candidates(&mut self, count: usize) -> Vec<MonitorPose> {
+        let Some(open) = &self.open else { return Vec::new() };
+        let constraints = Constraints {
+            config: self.constraints,
+            area: &self.area,
+            obstacles: &self.obstacles,
+            altitude_m: open.altitude,
+            others: &self.others,
+        };
+        self.cao.candidates(open.pose, &constraints, count)
+    }
+
+    /// Closes the open step with a target chosen elsewhere (by a centralised search).
+    pub fn command_to(&mut self, target: MonitorPose) -> Option<(PoseCommand, StepLine)> {
+        let open = self.open.take()?;
+        let command = PoseCommand { uav: self.uav, step: open.step, target };
+        let delta = open.delta.flatten();
+        Some((command, self.line(&open, delta, target, target == open.pose)))
+    }
+
+    /// What the detector and the localisation make of a frame, without remembering anything of it (for
+    /// frames of poses the UAV is not at, as a centralised search renders them).
+    pub fn measure(&mut self, frame: &SensorFrame) -> Vec<Detection> {
+        let k = &frame.intrinsics;
+        match self.detector.detect(&frame.rgb, k.width, k.height) {
+            Ok(boxes) => {
+                let mut d = localise(&boxes, &frame.depth, k, &frame.camera, &self.localise);
+                d.truncate(MAX_DETECTIONS);
+                d
+            }
+            Err(e) => {
+                // A failed inference costs this frame's detections, not the agent.
+                tracing::warn!(uav = %self.uav, step = frame.step, "detection failed: {e}");
+                self.refusals.refuse("detector", "-", "error");
+                Vec::new()
+            }
+        }
     }
 
     /// Closes the open step without a command (the simulator moved on before Δ came).
@@ -241,11 +307,9 @@ impl<D: Detector> AgentNode<D> {
     }
 
     /// Detections of the frame with their world points, and what its depth shows of the obstacles.
-    fn sense(&mut self, frame: &SensorFrame) -> Result<Vec<Detection>, crate::detect::DetectorError> {
+    fn sense(&mut self, frame: &SensorFrame) -> Vec<Detection> {
+        let detections = self.measure(frame);
         let k = &frame.intrinsics;
-        let boxes = self.detector.detect(&frame.rgb, k.width, k.height)?;
-        let mut detections = localise(&boxes, &frame.depth, k, &frame.camera, &self.localise);
-        detections.truncate(MAX_DETECTIONS);
         // Every 4th pixel of every 4th row is enough to know where the buildings are.
         let points =
             (0..k.height).step_by(4).flat_map(|v| (0..k.width).step_by(4).map(move |u| (u, v))).filter_map(|(u, v)| {
@@ -254,7 +318,7 @@ impl<D: Detector> AgentNode<D> {
                     .then(|| camera::unproject(&frame.camera, k, u as f64 + 0.5, v as f64 + 0.5, d as f64))
             });
         self.obstacles.insert(points.collect::<Vec<Point3>>());
-        Ok(detections)
+        detections
     }
 }
 

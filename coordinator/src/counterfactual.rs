@@ -81,9 +81,32 @@ pub struct ContributionConfig {
     pub counterfactual: Counterfactual,
 }
 
+/// The project's default is not the paper's form. Over the city with moving traffic the paper's
+/// Δ_i = (J − J_cf,i)/max(‖W·Δx_i‖, ε) fed J_i a random walk: J_cf,i double-counts what moved, dividing by a
+/// near-zero step multiplies that noise by up to 1/ε = 20, and J_i, a running sum of noisy terms, drifts with
+/// every step. The marginal difference undivided, Δ_i(k) = m_i(k) − m_i(k−1) with m_i = J − J_−i, telescopes:
+/// J_i(k) = m_i(k) + const, UAV i's own marginal contribution measured at its current pose, so nothing
+/// accumulates. Measured on development seeds 100–107, 4 UAVs, 200 steps (mean final J, area #1 / #2 / #3):
+/// paper form 51.5 / 90.1 / 35.3, this form with the paper's T = 30 63.4 / – / –, with T = 60 (see
+/// `CaoParams`) 68.6 / 104.4 / 43.0. [`ContributionConfig::paper`] keeps the paper's form.
 impl Default for ContributionConfig {
     fn default() -> Self {
-        Self { score: ScoreConfig::default(), delta: DeltaMode::PAPER, counterfactual: Counterfactual::default() }
+        Self {
+            score: ScoreConfig::default(),
+            delta: DeltaMode::Undivided,
+            counterfactual: Counterfactual::MarginalDifference,
+        }
+    }
+}
+
+impl ContributionConfig {
+    /// The paper's Algorithm 1: i's previous detections as the counterfactual, Δ divided by the step norm.
+    pub fn paper() -> Self {
+        Self {
+            score: ScoreConfig::default(),
+            delta: DeltaMode::PAPER,
+            counterfactual: Counterfactual::PreviousDetections,
+        }
     }
 }
 

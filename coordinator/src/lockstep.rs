@@ -127,6 +127,11 @@ impl Lockstep {
     pub fn on_report(&mut self, key: &str, bytes: &[u8]) {
         let Ok(uav) = self.keys.uav_of(key) else { return self.refusals.refuse("detections", key, "foreign_key") };
         let Some(report) = self.decode::<DetectionReport>("detections", key, bytes) else { return };
+        self.report(uav, report, key);
+    }
+
+    /// A decoded report that came from UAV `uav`'s key (`key`, for the refusal's log line).
+    pub fn report(&mut self, uav: UavId, report: DetectionReport, key: &str) {
         let reason = if report.uav != uav {
             "uav_mismatch"
         } else if report.step < self.next_step {
@@ -144,6 +149,11 @@ impl Lockstep {
     /// that step is scored first with what came, and returned.
     pub fn on_tick(&mut self, key: &str, bytes: &[u8], now: Instant) -> Result<Option<Scored>, ScoreError> {
         let Some(tick) = self.decode::<Tick>("tick", key, bytes) else { return Ok(None) };
+        self.tick(&tick, now)
+    }
+
+    /// A decoded tick (see [`Lockstep::on_tick`]).
+    pub fn tick(&mut self, tick: &Tick, now: Instant) -> Result<Option<Scored>, ScoreError> {
         // Ticks only go forward; one far behind is a restarted sim-server with a new world.
         if tick.step.saturating_add(1) < self.next_step {
             warn!(step = tick.step, expected = self.next_step, "the sim-server restarted: scoring afresh");
@@ -157,7 +167,7 @@ impl Lockstep {
             Some(open) if open.step < tick.step => self.score(now)?,
             _ => None,
         };
-        self.open(&tick, now);
+        self.open(tick, now);
         Ok(scored)
     }
 

@@ -131,7 +131,7 @@ proptest! {
             .collect();
         before.push(UavStep { uav: UavId(s[0].0), pose: pose(s[0].0, 0.0), detections: &s[0].1 });
         for mode in [DeltaMode::PAPER, DeltaMode::Undivided] {
-            let out = contributions(&now, &before, &ContributionConfig { delta: mode, ..Default::default() }).unwrap();
+            let out = contributions(&now, &before, &ContributionConfig { delta: mode, ..ContributionConfig::paper() }).unwrap();
             let c = out.contributions.iter().find(|c| c.uav == UavId(s[0].0)).unwrap();
             prop_assert_eq!(c.delta, Some(0.0));
             prop_assert_eq!(c.counterfactual_j, out.report.j);
@@ -145,13 +145,13 @@ fn delta_is_divided_by_the_weighted_step_norm() {
     let (old, new) = (vec![car(0.25, 0.0)], vec![car(0.25, 0.0), car(0.5, 20.0)]);
     let now = [UavStep { uav: UavId(1), pose: MonitorPose::new(3.0, 4.0, 0.1), detections: &new }];
     let before = [UavStep { uav: UavId(1), pose: MonitorPose::new(0.0, 0.0, 0.0), detections: &old }];
-    let paper = contributions(&now, &before, &ContributionConfig::default()).unwrap();
+    let paper = contributions(&now, &before, &ContributionConfig::paper()).unwrap();
     let c = &paper.contributions[0];
     let norm = (25.0f64 + (20.0f64 * 0.1).powi(2)).sqrt();
     assert!((c.step_norm.unwrap() - norm).abs() < 1e-12);
     assert!((c.delta.unwrap() - 0.5 / norm).abs() < 1e-12);
     assert!((c.counterfactual_j - 0.25).abs() < 1e-12);
-    let undivided = ContributionConfig { delta: DeltaMode::Undivided, ..Default::default() };
+    let undivided = ContributionConfig { delta: DeltaMode::Undivided, ..ContributionConfig::paper() };
     let raw = contributions(&now, &before, &undivided).unwrap();
     assert!((raw.contributions[0].delta.unwrap() - 0.5).abs() < 1e-12);
 }
@@ -163,7 +163,7 @@ fn a_new_member_has_no_delta_and_a_tiny_step_is_guarded() {
     let pose = MonitorPose::new(1.0, 1.0, 0.0);
     let now = [UavStep { uav: UavId(0), pose, detections: &car }, UavStep { uav: UavId(9), pose, detections: &car }];
     let before = [UavStep { uav: UavId(0), pose, detections: &other }];
-    let out = contributions(&now, &before, &ContributionConfig::default()).unwrap();
+    let out = contributions(&now, &before, &ContributionConfig::paper()).unwrap();
     let (stayed, joined) = (&out.contributions[0], &out.contributions[1]);
     assert_eq!(stayed.step_norm, Some(0.0));
     // J = 0.5 (the shared car); with UAV 0's old view: 0.5 + 0.25. Δ = −0.25 / ε.
@@ -187,8 +187,11 @@ fn a_moving_car_seen_by_two_uavs_biases_the_paper_counterfactual_but_not_the_mar
         UavStep { uav: UavId(0), pose: p0, detections: &then },
         UavStep { uav: UavId(1), pose: p1, detections: &then },
     ];
-    let undivided =
-        |counterfactual| ContributionConfig { delta: DeltaMode::Undivided, counterfactual, ..Default::default() };
+    let undivided = |counterfactual| ContributionConfig {
+        delta: DeltaMode::Undivided,
+        counterfactual,
+        ..ContributionConfig::paper()
+    };
     let paper = contributions(&now, &before, &undivided(Counterfactual::PreviousDetections)).unwrap();
     // J_cf,0 holds the stale car and the current one: 1.0 > J = 0.5.
     assert!(paper.contributions.iter().all(|c| (c.delta.unwrap() + 0.5).abs() < 1e-12), "{paper:?}");

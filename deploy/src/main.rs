@@ -36,6 +36,11 @@ enum Command {
     /// recall and mAP@0.5 per class and distance band, confidence calibration; writes DIR/eval.json and a few
     /// pictures of frames with their detections.
     EvalDetector(EvalArgs),
+    /// Run the paper's evaluation in-process (the swarm's own agent nodes, coordinator and simulator, no
+    /// Zenoh, both cores): a suite (`--suite paper|quick`) or one condition (`--policy … --area … --uavs …
+    /// --steps … --seeds …`) against the baselines, resumable; writes per-run logs, final.csv, curves.csv,
+    /// summary.json, the figures and REPORT.md into --out.
+    Experiment(convcao_deploy::experiment::command::ExperimentArgs),
 }
 
 #[derive(Args)]
@@ -78,6 +83,7 @@ fn main() -> ExitCode {
         }
         Command::Replay { dir } => replay(&dir),
         Command::EvalDetector(args) => eval_detector::run(&args),
+        Command::Experiment(args) => convcao_deploy::experiment::command::run(&args),
     })
 }
 

@@ -99,6 +99,11 @@ impl Lockstep {
     /// A pose command; returns the UAV whose command for the current step it is.
     pub fn on_command(&mut self, key: &str, bytes: &[u8]) -> Option<UavId> {
         let (uav, cmd) = self.decoded::<PoseCommand>("command", key, bytes)?;
+        self.command(uav, cmd, key)
+    }
+
+    /// A decoded command that came from UAV `uav`'s key (`key`, for the refusal's log line).
+    pub fn command(&mut self, uav: UavId, cmd: PoseCommand, key: &str) -> Option<UavId> {
         let reason = if cmd.uav != uav {
             "uav_mismatch"
         } else if !self.world.uavs.contains_key(&uav) {
@@ -118,6 +123,11 @@ impl Lockstep {
     /// A spawn request, applied at the next boundary.
     pub fn on_spawn(&mut self, key: &str, bytes: &[u8]) {
         let Some((uav, req)) = self.decoded::<SpawnRequest>("spawn", key, bytes) else { return };
+        self.spawn(uav, req, key);
+    }
+
+    /// A decoded spawn request that came from UAV `uav`'s key.
+    pub fn spawn(&mut self, uav: UavId, req: SpawnRequest, key: &str) {
         if req.uav != uav {
             self.refusals.refuse("spawn", key, "uav_mismatch");
         } else if req.start.is_some_and(|p| p.x.abs() > WORLD_LIMIT_M || p.y.abs() > WORLD_LIMIT_M) {
@@ -206,6 +216,26 @@ impl Lockstep {
     pub fn frame_of(&self, uav: UavId, objects: &[crate::traffic::Object]) -> Option<SensorFrame> {
         let u = self.world.uavs.get(&uav)?;
         let camera = self.world.camera_of(u);
+        let frame = self.world.render(&camera, objects);
+        Some(SensorFrame {
+            uav,
+            step: self.world.step,
+            camera: camera.pose(),
+            intrinsics: camera.k,
+            rgb: frame.rgb,
+            depth: frame.depth,
+        })
+    }
+
+    /// The frame UAV `uav`'s camera would take at `pose` (its own altitude) at the current step, without
+    /// moving it: what a centralised search looks at.
+    pub fn frame_at(&self, uav: UavId, pose: MonitorPose, objects: &[crate::traffic::Object]) -> Option<SensorFrame> {
+        let altitude = self.world.uavs.get(&uav)?.altitude;
+        let camera = crate::camera::Camera::new(
+            self.config.camera,
+            convcao_proto::Point3::new(pose.x, pose.y, altitude),
+            pose.yaw,
+        );
         let frame = self.world.render(&camera, objects);
         Some(SensorFrame {
             uav,

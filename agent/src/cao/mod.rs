@@ -11,7 +11,7 @@
 //! 6. j* = argmax_j Ĵ_i(x_i(k) + α(k)·δx^(j));
 //! 7. x_i(k+1) = x_i(k) + α(k)·δx^(j*), or x_i(k) when no candidate is valid ([`Cao::decide`]).
 //!
-//! Defaults are the paper's: T = 30, m = 40, ρ = 3.5 m, ψ̄ = 10°, α(k) = 1.1 − k/300 (floored at 0.1), cubic φ.
+//! [`CaoParams::paper`] is the paper's: T = 30, m = 40, ρ = 3.5 m, ψ̄ = 10°, α(k) = 1.1 − k/300 (floored at 0.1), cubic φ.
 //! [`CaoParams::authors_code`] gives what the authors' Python code does instead, for comparison.
 //! Every random draw comes from the generator seeded in [`Cao::new`]: same seed, same decisions.
 
@@ -24,7 +24,7 @@ use basis::{Basis, BasisConfig, Normalisation, YawEncoding};
 use convcao_proto::MonitorPose;
 use estimator::Estimator;
 use perturb::{AlphaSchedule, DiscSampling};
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -49,9 +49,13 @@ pub struct CaoParams {
     pub ridge: f64,
 }
 
+/// The paper's settings with a window of T = 60 samples instead of 30: with the coordinator's default Δ
+/// (J_i is then UAV i's marginal contribution, measured with detection and traffic noise at every step), twice
+/// the samples average the noise down; on development seeds 100–107 it raised the mean final J over area #1
+/// from 63.4 to 68.6 (T = 90: 68.9). [`CaoParams::paper`] keeps T = 30.
 impl Default for CaoParams {
     fn default() -> Self {
-        Self::paper()
+        Self { window: 60, ..Self::paper() }
     }
 }
 
@@ -213,40 +217,78 @@ impl Cao {
     /// Lines 2–7: fits Ĵ_i, draws m candidates around `current` = x_i(k), and returns the best valid one.
     pub fn decide(&mut self, current: MonitorPose, constraints: &Constraints<'_>) -> Decision {
         let p = self.params;
-        let alpha = p.alpha.alpha(self.k);
-        self.k += 1;
-        let (radius, yaw_range) = (p.step_m * alpha, p.yaw_step_rad * alpha);
         let samples: Vec<(MonitorPose, f64)> = self.window.iter().copied().collect();
         let poses: Vec<MonitorPose> = samples.iter().map(|s| s.0).collect();
         let basis = Basis::new(&p.basis, current, &poses, p.step_m, p.yaw_step_rad.max(1e-3));
         let estimator = Estimator::fit(basis, &samples, p.ridge);
-
+        let drawn = self.draw(current, constraints, p.candidates);
         let mut best: Option<(MonitorPose, f64)> = None;
-        let mut rejected: Vec<(Violation, usize)> = Vec::new();
-        let mut valid = 0;
-        for _ in 0..p.candidates {
-            let d = perturb::draw(&mut self.rng, p.sampling, radius, yaw_range);
-            let candidate = MonitorPose::new(current.x + d.dx, current.y + d.dy, current.yaw + d.dyaw);
-            match constraints.check(&current, &candidate, radius, yaw_range) {
-                Ok(()) => {
-                    valid += 1;
-                    let value = estimator.predict(&candidate);
-                    if value.is_finite() && best.is_none_or(|(_, b)| value > b) {
-                        best = Some((candidate, value));
-                    }
-                }
-                Err(v) => match rejected.iter_mut().find(|(w, _)| *w == v) {
-                    Some((_, n)) => *n += 1,
-                    None => rejected.push((v, 1)),
-                },
+        for &candidate in &drawn.valid {
+            let value = estimator.predict(&candidate);
+            if value.is_finite() && best.is_none_or(|(_, b)| value > b) {
+                best = Some((candidate, value));
             }
         }
         let (target, predicted, held) = match best {
             Some((c, v)) => (c, v, false),
             None => (current, estimator.predict(&current), true),
         };
-        Decision { target, held, predicted, alpha, valid, rejected }
+        Decision { target, held, predicted, alpha: drawn.alpha, valid: drawn.valid.len(), rejected: drawn.rejected }
     }
+
+    /// The random-walk baseline's rule: the same m candidates, drawn the same way within the same constraints,
+    /// and one valid one taken uniformly at random instead of the estimator's best. Ĵ is not fitted.
+    pub fn decide_uniformly(&mut self, current: MonitorPose, constraints: &Constraints<'_>) -> Decision {
+        let drawn = self.draw(current, constraints, self.params.candidates);
+        let pick = (!drawn.valid.is_empty()).then(|| drawn.valid[self.rng.random_range(0..drawn.valid.len())]);
+        Decision {
+            target: pick.unwrap_or(current),
+            held: pick.is_none(),
+            predicted: f64::NAN,
+            alpha: drawn.alpha,
+            valid: drawn.valid.len(),
+            rejected: drawn.rejected,
+        }
+    }
+
+    /// `count` perturbations of `current` at this step's α(k), the valid ones kept (for a search that chooses
+    /// among them itself, as the semi-exhaustive baseline does). Counts as this agent's decision for α.
+    pub fn candidates(
+        &mut self,
+        current: MonitorPose,
+        constraints: &Constraints<'_>,
+        count: usize,
+    ) -> Vec<MonitorPose> {
+        self.draw(current, constraints, count).valid
+    }
+
+    /// Lines 4–5: draws `count` perturbations at α(k) (then k advances) and sorts them by the constraints.
+    fn draw(&mut self, current: MonitorPose, constraints: &Constraints<'_>, count: usize) -> Drawn {
+        let p = self.params;
+        let alpha = p.alpha.alpha(self.k);
+        self.k += 1;
+        let (radius, yaw_range) = (p.step_m * alpha, p.yaw_step_rad * alpha);
+        let mut drawn = Drawn { alpha, valid: Vec::with_capacity(count), rejected: Vec::new() };
+        for _ in 0..count {
+            let d = perturb::draw(&mut self.rng, p.sampling, radius, yaw_range);
+            let candidate = MonitorPose::new(current.x + d.dx, current.y + d.dy, current.yaw + d.dyaw);
+            match constraints.check(&current, &candidate, radius, yaw_range) {
+                Ok(()) => drawn.valid.push(candidate),
+                Err(v) => match drawn.rejected.iter_mut().find(|(w, _)| *w == v) {
+                    Some((_, n)) => *n += 1,
+                    None => drawn.rejected.push((v, 1)),
+                },
+            }
+        }
+        drawn
+    }
+}
+
+/// The candidates of one step.
+struct Drawn {
+    alpha: f64,
+    valid: Vec<MonitorPose>,
+    rejected: Vec<(Violation, usize)>,
 }
 
 #[cfg(test)]

@@ -48,7 +48,7 @@ pub fn run(world: &World, policy: Policy) -> RunResult {
     let mut j = Vec::with_capacity(world.config.steps as usize);
     let (contribution_config, mut agents, mut walkers) = match policy {
         Policy::ConvCao { params, delta } => (
-            ContributionConfig { delta, ..Default::default() },
+            ContributionConfig { delta, ..ContributionConfig::paper() },
             (0..n).map(|i| Cao::new(params, seed_of(i)).expect("valid parameters")).collect(),
             Vec::new(),
         ),

@@ -38,8 +38,11 @@ pub fn setback_m() -> f64 {
     BAY_DEPTH_M + FRONTAGE_M
 }
 
-/// The four sides of a block's interior: (start corner, unit direction along the side, inward normal, length).
-fn sides(block: &Block) -> [([f64; 2], [f64; 2], [f64; 2], f64); 4] {
+/// One side of a block's interior: start corner, unit direction along the side, inward normal, length.
+type Side = ([f64; 2], [f64; 2], [f64; 2], f64);
+
+/// The four sides of a block's interior.
+fn sides(block: &Block) -> [Side; 4] {
     let (lo, hi) = block.interior();
     let (w, h) = (hi[0] - lo[0], hi[1] - lo[1]);
     [

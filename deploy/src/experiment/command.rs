@@ -1,0 +1,129 @@
+//! `swarm experiment`: a named suite (the paper's evaluation, or a quick one) or a single condition, run
+//! in-process and written out as per-run logs, CSVs, `summary.json`, the figures and `REPORT.md`.
+
+use super::report::{self, ConditionRuns};
+use super::suite::{self, Suite};
+use super::{Condition, Policy, plots};
+use crate::swarm::config::SwarmFile;
+use anyhow::{Context, bail};
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args, Debug)]
+pub struct ExperimentArgs {
+    /// A named suite: `paper` (the paper's figures, hours of CPU) or `quick` (every figure in minutes)
+    #[arg(long, conflicts_with = "policy")]
+    suite: Option<Suite>,
+    /// A single condition instead of a suite: this policy on --area with --uavs for --steps over --seeds
+    #[arg(long, required_unless_present = "suite")]
+    policy: Option<Policy>,
+    /// Operational area of the single condition
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=3))]
+    area: u8,
+    /// UAVs of the single condition
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=64))]
+    uavs: u32,
+    /// Steps of the single condition
+    #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    steps: u64,
+    /// Seeds of the single condition, e.g. 0,1,2 or 0..10
+    #[arg(long, default_value = "0..10", value_parser = parse_seeds)]
+    seeds: Seeds,
+    /// The run file every run starts from (its [run] section is set per run); default: the defaults
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Output directory; finished runs in it are not run again
+    #[arg(long)]
+    out: PathBuf,
+    /// Worker threads, one run each at a time
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=64))]
+    workers: u64,
+    /// No progress bar
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// A list of seeds from the command line.
+#[derive(Debug, Clone)]
+pub struct Seeds(pub Vec<u64>);
+
+/// `0,3,7` or `0..10` (end excluded).
+fn parse_seeds(s: &str) -> Result<Seeds, String> {
+    let seeds: Vec<u64> = if let Some((a, b)) = s.split_once("..") {
+        let (a, b): (u64, u64) = (
+            a.trim().parse().map_err(|e| format!("{a:?}: {e}"))?,
+            b.trim().parse().map_err(|e| format!("{b:?}: {e}"))?,
+        );
+        if b <= a || b - a > 100_000 {
+            return Err(format!("{s:?} is not a range of 1 to 100000 seeds"));
+        }
+        (a..b).collect()
+    } else {
+        s.split(',').map(|v| v.trim().parse::<u64>().map_err(|e| format!("{v:?}: {e}"))).collect::<Result<_, _>>()?
+    };
+    if seeds.is_empty() {
+        return Err("no seed".into());
+    }
+    Ok(Seeds(seeds))
+}
+
+pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
+    let mut base = match &args.config {
+        Some(p) => SwarmFile::load(p)?,
+        None => SwarmFile::default(),
+    };
+    if base.detector.model.is_relative() {
+        base.detector.model = std::env::current_dir()?.join(&base.detector.model);
+    }
+    let conditions = match (args.suite, args.policy) {
+        (Some(suite), _) => suite.conditions(),
+        (None, Some(policy)) => {
+            vec![Condition { policy, area: args.area, uavs: args.uavs, steps: args.steps, seeds: args.seeds.0.clone() }]
+        }
+        (None, None) => bail!("give --suite or --policy"),
+    };
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let started = std::time::Instant::now();
+    suite::execute(&base, &conditions, &args.out, args.workers as usize, !args.quiet)?;
+    let all = report::load(&args.out, &conditions)?;
+    write_results(&args.out, &all, args.suite.is_some())?;
+    println!(
+        "{} runs in {:.0} s; results in {}",
+        all.iter().map(|c| c.runs.len()).sum::<usize>(),
+        started.elapsed().as_secs_f64(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// The CSVs, `summary.json`, the figures and (for a suite) `REPORT.md`.
+fn write_results(out: &Path, all: &[ConditionRuns], suite: bool) -> anyhow::Result<()> {
+    let write = |name: &str, text: String| {
+        std::fs::write(out.join(name), text).with_context(|| format!("cannot write {}", out.join(name).display()))
+    };
+    write("final.csv", report::final_csv(all))?;
+    write("curves.csv", report::curves_csv(all))?;
+    let conditions: serde_json::Map<String, serde_json::Value> = all
+        .iter()
+        .map(|c| {
+            let finals: serde_json::Map<String, serde_json::Value> =
+                c.runs.iter().map(|r| (r.seed.to_string(), serde_json::json!(r.final_j))).collect();
+            let (m, s) = c.final_j();
+            (
+                c.condition.id(),
+                serde_json::json!({ "condition": c.condition, "final_j": finals, "mean_final_j": m, "std_final_j": s }),
+            )
+        })
+        .collect();
+    let mut summary = serde_json::to_value(report::area_figures(all))?;
+    if let [only] = all {
+        // A single condition: its final J per seed at the top.
+        summary["final_j"] = only.runs.iter().map(|r| (r.seed.to_string(), serde_json::json!(r.final_j))).collect();
+    }
+    summary["conditions"] = serde_json::Value::Object(conditions);
+    write("summary.json", serde_json::to_string_pretty(&summary)? + "\n")?;
+    plots::all(out, all)?;
+    if suite {
+        write("REPORT.md", super::report_md::render(all))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,67 @@
+//! `swarm experiment` as a user runs it: the quick suite produces every figure, the report and the figures'
+//! numbers; a single condition writes its per-run logs and its final J per seed; a second invocation resumes
+//! (runs nothing again) and a bad argument is refused.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn swarm(args: &[&str]) -> (bool, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_swarm")).args(args).output().unwrap();
+    (out.status.success(), String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("convcao-experiment-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
+}
+
+#[test]
+fn the_quick_suite_draws_every_figure_and_writes_the_report() {
+    let out = scratch("quick");
+    let (ok, log) = swarm(&["experiment", "--suite", "quick", "--out", out.to_str().unwrap(), "--quiet"]);
+    assert!(ok, "{log}");
+    for file in ["fig3-areas.png", "fig4-baselines.png", "fig5-density.png", "fig6-sizes.png", "fig7-violin.png"] {
+        let bytes = std::fs::read(out.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 5_000, "{file} is not a picture");
+    }
+    let summary = json(&out.join("summary.json"));
+    for area in ["1", "2", "3"] {
+        for key in ["convcao_final_j", "ratio_vs_stay", "ratio_vs_random_walk", "climb_ratio", "steps_to_90pct"] {
+            assert!(!summary[area][key].is_null(), "summary.json[{area}][{key}] is missing: {}", summary[area]);
+        }
+        assert!(summary[area]["convcao_final_j"].as_f64().unwrap() > 0.0);
+    }
+    assert!(summary["1"]["ratio_vs_semi_exhaustive"].as_f64().is_some(), "the semi-exhaustive baseline ran on area #1");
+    let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    assert!(report.contains("ConvCAO / stay") && report.contains("fig4-baselines.png"), "{report}");
+    let runs = std::fs::read_to_string(out.join("final.csv")).unwrap().lines().count() - 1;
+    assert_eq!(runs, 23, "every run of the quick suite is in final.csv");
+}
+
+#[test]
+fn a_single_condition_writes_its_runs_and_resumes() {
+    let out = scratch("single");
+    let dir = out.to_str().unwrap();
+    let args =
+        ["experiment", "--policy", "random-walk", "--area", "2", "--uavs", "2", "--steps", "6", "--seeds", "3,5"];
+    let (ok, log) = swarm(&[&args[..], &["--out", dir, "--quiet"]].concat());
+    assert!(ok, "{log}");
+    let summary = json(&out.join("summary.json"));
+    assert!(summary["final_j"]["3"].as_f64().is_some() && summary["final_j"]["5"].as_f64().is_some(), "{summary}");
+    let log = out.join("runs/random-walk-a2-n2/seed-3/run.jsonl");
+    assert_eq!(std::fs::read_to_string(&log).unwrap().lines().count(), 6);
+    let written = std::fs::metadata(&log).unwrap().modified().unwrap();
+    let (ok, _) = swarm(&[&args[..], &["--out", dir, "--quiet"]].concat());
+    assert!(ok);
+    assert_eq!(std::fs::metadata(&log).unwrap().modified().unwrap(), written, "a finished run was run again");
+    // Each run's directory is a run directory: its log replays.
+    let (ok, log) = swarm(&["replay", out.join("runs/random-walk-a2-n2/seed-5").to_str().unwrap()]);
+    assert!(ok && log.contains("matched"), "{log}");
+    let (ok, err) = swarm(&["experiment", "--policy", "stay", "--seeds", "9..3", "--out", dir]);
+    assert!(!ok && err.contains("--seeds"), "{err}");
+}

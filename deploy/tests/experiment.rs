@@ -27,7 +27,12 @@ fn the_quick_suite_draws_every_figure_and_writes_the_report() {
     assert!(ok, "{log}");
     for file in ["fig3-areas.png", "fig4-baselines.png", "fig5-density.png", "fig6-sizes.png", "fig7-violin.png"] {
         let bytes = std::fs::read(out.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
-        assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 5_000, "{file} is not a picture");
+        assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 24, "{file} is not a PNG");
+        let (w, h) = (
+            u32::from_be_bytes(bytes[16..20].try_into().unwrap()),
+            u32::from_be_bytes(bytes[20..24].try_into().unwrap()),
+        );
+        assert!(w >= 400 && h >= 300, "{file} is {w}×{h}");
     }
     let summary = json(&out.join("summary.json"));
     for area in ["1", "2", "3"] {
@@ -40,7 +45,7 @@ fn the_quick_suite_draws_every_figure_and_writes_the_report() {
     let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
     assert!(report.contains("ConvCAO / stay") && report.contains("fig4-baselines.png"), "{report}");
     let runs = std::fs::read_to_string(out.join("final.csv")).unwrap().lines().count() - 1;
-    assert_eq!(runs, 23, "every run of the quick suite is in final.csv");
+    assert_eq!(runs, 29, "every run of the quick suite is in final.csv");
 }
 
 #[test]

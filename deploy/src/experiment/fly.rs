@@ -40,7 +40,8 @@ impl Detector for SharedDetector {
 }
 
 /// Flies the run described by `file` (its seed, area, UAVs and steps) with `policy`; returns the
-/// coordinator's record of every step, as `run.jsonl` would hold it.
+/// coordinator's record of every step, as `run.jsonl` would hold it. (For [`Policy::ConvcaoPaper`], `file`
+/// holds the paper's sections: see `suite::run_file`.)
 pub fn fly(file: &SwarmFile, policy: Policy, detector: &SharedDetector) -> anyhow::Result<Vec<StepRecord>> {
     file.validate().context("invalid run file")?;
     let run = &file.run;
@@ -50,7 +51,7 @@ pub fn fly(file: &SwarmFile, policy: Policy, detector: &SharedDetector) -> anyho
     let mut coordinator = Coordinator::new(keys.clone(), run.steps, file.coordinator, &[]);
     let agent_file = file.agent_view();
     let steering = match policy {
-        Policy::Convcao => Steering::Estimator,
+        Policy::Convcao | Policy::ConvcaoPaper => Steering::Estimator,
         Policy::RandomWalk => Steering::Uniform,
         Policy::Stay | Policy::SemiExhaustive => Steering::Stay,
     };

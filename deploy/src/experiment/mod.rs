@@ -22,6 +22,9 @@ use serde::{Deserialize, Serialize};
 pub enum Policy {
     /// Algorithms 1 + 2, as the swarm runs them.
     Convcao,
+    /// Algorithms 1 + 2 in the paper's own form: its counterfactual, Δ divided by the step norm, T = 30
+    /// (`ContributionConfig::paper`, `CaoParams::paper`) — the previous default, for comparison.
+    ConvcaoPaper,
     /// Every UAV holds its start pose.
     Stay,
     /// Every UAV moves to a uniformly chosen valid candidate, drawn as Algorithm 2 draws them.
@@ -34,6 +37,7 @@ impl Policy {
     pub fn name(self) -> &'static str {
         match self {
             Policy::Convcao => "convcao",
+            Policy::ConvcaoPaper => "convcao-paper",
             Policy::Stay => "stay",
             Policy::RandomWalk => "random-walk",
             Policy::SemiExhaustive => "semi-exhaustive",
@@ -43,6 +47,7 @@ impl Policy {
     pub fn label(self) -> &'static str {
         match self {
             Policy::Convcao => "ConvCAO",
+            Policy::ConvcaoPaper => "ConvCAO, paper's form",
             Policy::Stay => "stay",
             Policy::RandomWalk => "random walk",
             Policy::SemiExhaustive => "semi-exhaustive",

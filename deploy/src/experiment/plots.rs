@@ -22,6 +22,7 @@ use std::path::Path;
 fn color(policy: Policy) -> [u8; 3] {
     match policy {
         Policy::Convcao => [20, 60, 170],
+        Policy::ConvcaoPaper => [60, 170, 220],
         Policy::Stay => [120, 120, 120],
         Policy::RandomWalk => [230, 140, 30],
         Policy::SemiExhaustive => [200, 30, 60],
@@ -45,7 +46,7 @@ pub fn all(out: &Path, runs: &[ConditionRuns]) -> anyhow::Result<()> {
             .iter()
             .map(|&a| {
                 let shown: Vec<&ConditionRuns> =
-                    [Policy::Convcao, Policy::SemiExhaustive, Policy::RandomWalk, Policy::Stay]
+                    [Policy::Convcao, Policy::SemiExhaustive, Policy::ConvcaoPaper, Policy::RandomWalk, Policy::Stay]
                         .into_iter()
                         .filter_map(|p| four(a, p))
                         .collect();

@@ -135,6 +135,9 @@ pub struct AreaFigures {
     pub stay_final_j: Option<f64>,
     pub random_walk_final_j: Option<f64>,
     pub semi_exhaustive_final_j: Option<f64>,
+    /// ConvCAO in the paper's own form (the previous default).
+    pub paper_form_final_j: Option<f64>,
+    pub ratio_vs_paper_form: Option<f64>,
     pub ratio_vs_stay: Option<f64>,
     pub ratio_vs_random_walk: Option<f64>,
     pub ratio_vs_semi_exhaustive: Option<f64>,
@@ -164,6 +167,7 @@ pub fn area_figures(all: &[ConditionRuns]) -> BTreeMap<String, AreaFigures> {
         };
         let (vs_stay, vs_random, vs_semi) =
             (ratio(Policy::Stay), ratio(Policy::RandomWalk), ratio(Policy::SemiExhaustive));
+        let vs_paper = ratio(Policy::ConvcaoPaper);
         let (m, s) = cao.final_j();
         out.insert(
             area.to_string(),
@@ -173,6 +177,8 @@ pub fn area_figures(all: &[ConditionRuns]) -> BTreeMap<String, AreaFigures> {
                 stay_final_j: find(Policy::Stay).map(|c| c.final_j().0),
                 random_walk_final_j: find(Policy::RandomWalk).map(|c| c.final_j().0),
                 semi_exhaustive_final_j: find(Policy::SemiExhaustive).map(|c| c.final_j().0),
+                paper_form_final_j: find(Policy::ConvcaoPaper).map(|c| c.final_j().0),
+                ratio_vs_paper_form: vs_paper,
                 ratio_vs_stay: vs_stay,
                 ratio_vs_random_walk: vs_random,
                 ratio_vs_semi_exhaustive: vs_semi,

@@ -11,6 +11,28 @@ const PAPER: &str = "The paper (area #1, 4 UAVs, its CityEnv in AirSim): J climb
 steps (Fig. 3, \"acceptable\" by step 50) and ends at 47.64 against 50.97 for the semi-exhaustive search, a ratio of \
 0.935 (Fig. 4). It gives no figure for a stay or random-walk baseline.";
 
+/// What it took to make the swarm learn in the city, and why (see `ContributionConfig`'s and `CaoParams`'
+/// defaults). The development seeds are apart from the reported ones.
+const CHANGES: &str = "## What it took to learn\n\n\
+In the paper's own form (\"paper's form\" above: J_cf,i from UAV i's previous detections, Δ_i divided by \
+max(‖W·Δx_i‖, ε = 0.05), T = 30) the swarm climbed little in a city whose traffic moves. Three things were wrong, \
+each measured on development seeds 100–107 (not the seeds reported here), 4 UAVs, 200 steps:\n\n\
+1. **The counterfactual is biased by motion.** An object UAV i saw at k−1 has moved by k, so its stale detection \
+matches nobody and J_cf,i counts the object twice. The marginal difference Δ_i = m_i(k) − m_i(k−1), \
+m_i = J − J_−i (same-time scores only), has no stale match. Area #1 mean final J 51.5 → 57.5.\n\
+2. **Dividing by the step norm amplifies noise.** A UAV that barely moved (held, or a tiny step) has its Δ \
+multiplied by up to 1/ε = 20, and J_i = Σ Δ_i accumulates it. Undivided, the marginal difference telescopes: \
+J_i(k) = m_i(k) + const, UAV i's own marginal contribution measured where it is now, so nothing accumulates. \
+Both together: 63.4.\n\
+3. **T = 30 samples of a noisy objective are few.** With J_i now a direct, noisy measurement, a window of 60 \
+averages twice the samples: 68.6 (area #2: 90.1 → 104.4, area #3: 35.3 → 43.0 from the paper's form). T = 90 \
+gave no more (68.9); a 20° yaw step, a quadratic basis and 80 candidates were tried and did worse.\n\n\
+These are the defaults (`[coordinator] counterfactual = \"marginal_difference\"`, `[coordinator.delta] mode = \
+\"undivided\"`, `[algorithm] window = 60`); the paper's form stays selectable and is flown above on the same \
+seeds. The city changed too before any of this: area #1 had no parked vehicle and nothing standing still, so \
+nothing could be learned there; kerbside parking and people standing at bus stops, shop fronts and in \
+courtyards now make about 60 % of its objects still.";
+
 fn opt(v: Option<f64>) -> String {
     v.map_or("—".into(), |v| format!("{v:.2}"))
 }
@@ -31,32 +53,36 @@ pub fn render(all: &[ConditionRuns]) -> String {
     let _ = writeln!(s, "## Per area, 4 UAVs\n");
     let _ = writeln!(
         s,
-        "| area | runs | ConvCAO final J | stay | random walk | semi-exhaustive | ConvCAO / stay | ConvCAO / random walk | ConvCAO / semi-exhaustive | climb | steps to 90 % |"
+        "| area | runs | ConvCAO final J | stay | random walk | semi-exhaustive | paper's form | ConvCAO / stay | ConvCAO / random walk | ConvCAO / semi-exhaustive | ConvCAO / paper's form | climb | steps to 90 % |"
     );
-    let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for (area, f) in area_figures(all) {
         let pairs = |p: Policy| f.pairs.get(p.name()).map_or(String::new(), |n| format!(" ({n} seeds)"));
         let _ = writeln!(
             s,
-            "| #{area} | {} | {:.2} ± {:.2} | {} | {} | {} | {}{} | {}{} | {}{} | {:.2} | {} |",
+            "| #{area} | {} | {:.2} ± {:.2} | {} | {} | {} | {} | {}{} | {}{} | {}{} | {}{} | {:.2} | {} |",
             f.runs,
             f.convcao_final_j,
             f.convcao_final_j_std,
             opt(f.stay_final_j),
             opt(f.random_walk_final_j),
             opt(f.semi_exhaustive_final_j),
+            opt(f.paper_form_final_j),
             opt(f.ratio_vs_stay),
             pairs(Policy::Stay),
             opt(f.ratio_vs_random_walk),
             pairs(Policy::RandomWalk),
             opt(f.ratio_vs_semi_exhaustive),
             pairs(Policy::SemiExhaustive),
+            opt(f.ratio_vs_paper_form),
+            pairs(Policy::ConvcaoPaper),
             f.climb_ratio,
             f.steps_to_90pct.map_or("—".into(), |k| k.to_string()),
         );
     }
     let _ = writeln!(s, "\nRatios are medians of per-seed ratios; baselines' columns are their mean final J.\n");
     let _ = writeln!(s, "{PAPER}\n");
+    let _ = writeln!(s, "{CHANGES}\n");
     let _ = writeln!(s, "## Every condition\n");
     let _ = writeln!(s, "| condition | policy | area | UAVs | steps | runs | final J, mean ± std | climb |");
     let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- |");

@@ -17,8 +17,8 @@ use std::sync::mpsc;
 /// The named suites.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Suite {
-    /// The paper's evaluation: areas #1–#3 with 4 UAVs over 200 steps, 40 seeds for ConvCAO, stay and random
-    /// walk; semi-exhaustive on 10 seeds of area #1 and 5 of areas #2 and #3; 2, 3, 5 and 6 UAVs over area #1
+    /// The paper's evaluation: areas #1–#3 with 4 UAVs over 200 steps, 40 seeds for ConvCAO, stay, random
+    /// walk and ConvCAO in the paper's form; semi-exhaustive on 10 seeds of area #1 and 5 of areas #2 and #3; 2, 3, 5 and 6 UAVs over area #1
     /// on 20 seeds.
     Paper,
     /// Every figure and the report in a few minutes: the same conditions on 2 seeds and 40 steps
@@ -34,7 +34,7 @@ impl Suite {
         };
         let mut out = Vec::new();
         for area in 1..=3u8 {
-            for policy in [Policy::Convcao, Policy::Stay, Policy::RandomWalk] {
+            for policy in [Policy::Convcao, Policy::Stay, Policy::RandomWalk, Policy::ConvcaoPaper] {
                 out.push(Condition { policy, area, uavs: 4, steps, seeds: (0..seeds).collect() });
             }
             let n = semi[area as usize - 1];
@@ -78,6 +78,10 @@ pub fn run_file(base: &SwarmFile, condition: &Condition, seed: u64) -> SwarmFile
     file.run.uavs = condition.uavs;
     file.run.steps = condition.steps;
     file.run.seed = seed;
+    if condition.policy == Policy::ConvcaoPaper {
+        file.coordinator = convcao_coordinator::ContributionConfig::paper();
+        file.algorithm = convcao_agent::CaoParams::paper();
+    }
     file
 }
 

@@ -103,26 +103,7 @@ impl RunLog {
     /// mid-write) is dropped and the file truncated to the last complete line; any other bad line is an error.
     pub fn open(path: &Path) -> Result<(Self, Vec<StepRecord>), RunLogError> {
         let io = |e: std::io::Error| RunLogError::Io { path: path.to_path_buf(), reason: e.to_string() };
-        let mut records = Vec::new();
-        let mut good_len = 0u64;
-        if path.exists() {
-            let reader = BufReader::new(File::open(path).map_err(io)?);
-            let lines: Vec<String> = reader.lines().collect::<Result<_, _>>().map_err(io)?;
-            for (i, line) in lines.iter().enumerate() {
-                match serde_json::from_str::<StepRecord>(line) {
-                    Ok(r) => {
-                        records.push(r);
-                        good_len += line.len() as u64 + 1;
-                    }
-                    Err(_) if i + 1 == lines.len() => {
-                        tracing::warn!(path = %path.display(), "dropping a torn last line of the run log");
-                    }
-                    Err(e) => {
-                        return Err(RunLogError::Corrupt { path: path.into(), line: i + 1, reason: e.to_string() });
-                    }
-                }
-            }
-        }
+        let (records, good_len) = if path.exists() { parse(path)? } else { (Vec::new(), 0) };
         let file = OpenOptions::new().create(true).append(true).open(path).map_err(io)?;
         file.set_len(good_len).map_err(io)?;
         Ok((Self { path: path.to_path_buf(), file }, records))
@@ -130,18 +111,7 @@ impl RunLog {
 
     /// The records of a log, read only (a torn last line is left out, the file is not touched).
     pub fn read(path: &Path) -> Result<Vec<StepRecord>, RunLogError> {
-        let io = |e: std::io::Error| RunLogError::Io { path: path.to_path_buf(), reason: e.to_string() };
-        let text = std::fs::read_to_string(path).map_err(io)?;
-        let lines: Vec<&str> = text.lines().collect();
-        let mut records = Vec::with_capacity(lines.len());
-        for (i, line) in lines.iter().enumerate() {
-            match serde_json::from_str::<StepRecord>(line) {
-                Ok(r) => records.push(r),
-                Err(_) if i + 1 == lines.len() => {}
-                Err(e) => return Err(RunLogError::Corrupt { path: path.into(), line: i + 1, reason: e.to_string() }),
-            }
-        }
-        Ok(records)
+        parse(path).map(|(records, _)| records)
     }
 
     pub fn append(&mut self, record: &StepRecord) -> Result<(), RunLogError> {
@@ -152,6 +122,29 @@ impl RunLog {
             .and_then(|()| self.file.flush())
             .map_err(|e| RunLogError::Io { path: self.path.clone(), reason: e.to_string() })
     }
+}
+
+/// The complete records of the log at `path` and the length of the file they fill; a torn last line is
+/// left out, any other bad line is an error.
+fn parse(path: &Path) -> Result<(Vec<StepRecord>, u64), RunLogError> {
+    let io = |e: std::io::Error| RunLogError::Io { path: path.to_path_buf(), reason: e.to_string() };
+    let lines: Vec<String> =
+        BufReader::new(File::open(path).map_err(io)?).lines().collect::<Result<_, _>>().map_err(io)?;
+    let mut records = Vec::with_capacity(lines.len());
+    let mut good_len = 0u64;
+    for (i, line) in lines.iter().enumerate() {
+        match serde_json::from_str::<StepRecord>(line) {
+            Ok(r) => {
+                records.push(r);
+                good_len += line.len() as u64 + 1;
+            }
+            Err(_) if i + 1 == lines.len() => {
+                tracing::warn!(path = %path.display(), "leaving out a torn last line of the run log");
+            }
+            Err(e) => return Err(RunLogError::Corrupt { path: path.into(), line: i + 1, reason: e.to_string() }),
+        }
+    }
+    Ok((records, good_len))
 }
 
 #[cfg(test)]

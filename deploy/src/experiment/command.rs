@@ -83,12 +83,13 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
     };
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let started = std::time::Instant::now();
-    suite::execute(&base, &conditions, &args.out, args.workers as usize, !args.quiet)?;
+    let ran = suite::execute(&base, &conditions, &args.out, args.workers as usize, !args.quiet)?;
     let all = report::load(&args.out, &conditions)?;
     write_results(&args.out, &all, args.suite.is_some())?;
+    let total: usize = all.iter().map(|c| c.runs.len()).sum();
     println!(
-        "{} runs in {:.0} s; results in {}",
-        all.iter().map(|c| c.runs.len()).sum::<usize>(),
+        "{total} runs ({ran} run now, {} found finished) in {:.0} s; results in {}",
+        total - ran,
         started.elapsed().as_secs_f64(),
         args.out.display()
     );

@@ -47,7 +47,7 @@ impl Policy {
     pub fn label(self) -> &'static str {
         match self {
             Policy::Convcao => "ConvCAO",
-            Policy::ConvcaoPaper => "ConvCAO, paper's form",
+            Policy::ConvcaoPaper => "ConvCAO, paper form",
             Policy::Stay => "stay",
             Policy::RandomWalk => "random walk",
             Policy::SemiExhaustive => "semi-exhaustive",

@@ -15,8 +15,9 @@ steps (Fig. 3, \"acceptable\" by step 50) and ends at 47.64 against 50.97 for th
 /// defaults). The development seeds are apart from the reported ones.
 const CHANGES: &str = "## What it took to learn\n\n\
 In the paper's own form (\"paper's form\" above: J_cf,i from UAV i's previous detections, Δ_i divided by \
-max(‖W·Δx_i‖, ε = 0.05), T = 30) the swarm climbed little in a city whose traffic moves. Three things were wrong, \
-each measured on development seeds 100–107 (not the seeds reported here), 4 UAVs, 200 steps:\n\n\
+max(‖W·Δx_i‖, ε = 0.05), T = 30) the swarm climbs in this city, but less and more slowly than it can. Three \
+things held it back, each measured on development seeds 100–107 (not the seeds reported here), 4 UAVs, 200 \
+steps, mean final J over area #1:\n\n\
 1. **The counterfactual is biased by motion.** An object UAV i saw at k−1 has moved by k, so its stale detection \
 matches nobody and J_cf,i counts the object twice. The marginal difference Δ_i = m_i(k) − m_i(k−1), \
 m_i = J − J_−i (same-time scores only), has no stale match. Area #1 mean final J 51.5 → 57.5.\n\

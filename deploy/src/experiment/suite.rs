@@ -91,14 +91,15 @@ pub fn finished(out: &Path, condition: &Condition, seed: u64) -> Option<Vec<Step
     (records.len() as u64 == condition.steps).then_some(records)
 }
 
-/// Runs every run of `conditions` not already finished under `out`, on `workers` threads.
+/// Runs every run of `conditions` not already finished under `out`, on `workers` threads; returns how many
+/// it ran.
 pub fn execute(
     base: &SwarmFile,
     conditions: &[Condition],
     out: &Path,
     workers: usize,
     progress: bool,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<usize> {
     for c in conditions {
         run_file(base, c, c.seeds.first().copied().unwrap_or(0))
             .validate()
@@ -163,7 +164,7 @@ pub fn execute(
     if finished_runs != total {
         bail!("{} of {total} runs did not finish", total - finished_runs);
     }
-    Ok(())
+    Ok((total - done_before) as usize)
 }
 
 /// One run, its log written whole (to a temporary file first, so that a log that exists is complete).

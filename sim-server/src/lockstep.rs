@@ -214,28 +214,15 @@ impl Lockstep {
 
     /// The sensor frame of UAV `uav` at the current step, rendered with the step's `objects`.
     pub fn frame_of(&self, uav: UavId, objects: &[crate::traffic::Object]) -> Option<SensorFrame> {
-        let u = self.world.uavs.get(&uav)?;
-        let camera = self.world.camera_of(u);
-        let frame = self.world.render(&camera, objects);
-        Some(SensorFrame {
-            uav,
-            step: self.world.step,
-            camera: camera.pose(),
-            intrinsics: camera.k,
-            rgb: frame.rgb,
-            depth: frame.depth,
-        })
+        let pose = self.world.uavs.get(&uav)?.pose;
+        self.frame_at(uav, pose, objects)
     }
 
     /// The frame UAV `uav`'s camera would take at `pose` (its own altitude) at the current step, without
-    /// moving it: what a centralised search looks at.
+    /// moving it: what a centralised search looks at, and, at the UAV's own pose, its sensor frame.
     pub fn frame_at(&self, uav: UavId, pose: MonitorPose, objects: &[crate::traffic::Object]) -> Option<SensorFrame> {
-        let altitude = self.world.uavs.get(&uav)?.altitude;
-        let camera = crate::camera::Camera::new(
-            self.config.camera,
-            convcao_proto::Point3::new(pose.x, pose.y, altitude),
-            pose.yaw,
-        );
+        let u = self.world.uavs.get(&uav)?;
+        let camera = self.world.camera_of(&crate::dynamics::Uav { pose, ..*u });
         let frame = self.world.render(&camera, objects);
         Some(SensorFrame {
             uav,

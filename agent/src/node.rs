@@ -75,6 +75,28 @@ pub enum Steering {
     Stay,
 }
 
+/// What a candidate pose is checked against: the area, what the UAV's depth images have shown of the
+/// obstacles, and the other UAVs' last poses.
+struct Surroundings {
+    area: OperationalArea,
+    config: ConstraintConfig,
+    obstacles: ObstacleMap,
+    others: Vec<MonitorPose>,
+}
+
+impl Surroundings {
+    /// The constraints of a UAV flying at `altitude_m`.
+    fn at(&self, altitude_m: f64) -> Constraints<'_> {
+        Constraints {
+            config: self.config,
+            area: &self.area,
+            obstacles: &self.obstacles,
+            altitude_m,
+            others: &self.others,
+        }
+    }
+}
+
 /// The agent's random stream: the run's seed mixed with its id.
 pub fn agent_seed(run_seed: u64, uav: UavId) -> u64 {
     run_seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(uav.0 as u64 + 1)
@@ -85,13 +107,10 @@ pub struct AgentNode<D> {
     steps: u64,
     seed: u64,
     params: CaoParams,
-    area: OperationalArea,
-    constraints: ConstraintConfig,
+    surroundings: Surroundings,
     localise: LocaliseConfig,
     detector: D,
     cao: Cao,
-    obstacles: ObstacleMap,
-    others: Vec<MonitorPose>,
     last_step: Option<u64>,
     open: Option<Open>,
     refusals: Refusals,
@@ -111,13 +130,15 @@ impl<D: Detector> AgentNode<D> {
             steps: file.common.run.steps,
             seed,
             params: file.algorithm,
-            area,
-            constraints: file.constraints,
+            surroundings: Surroundings {
+                area,
+                config: file.constraints,
+                obstacles: ObstacleMap::new(),
+                others: Vec::new(),
+            },
             localise: file.localise,
             detector,
             cao: Cao::new(file.algorithm, seed)?,
-            obstacles: ObstacleMap::new(),
-            others: Vec::new(),
             last_step: None,
             open: None,
             refusals: Refusals::default(),
@@ -170,7 +191,7 @@ impl<D: Detector> AgentNode<D> {
         if self.last_step.is_some_and(|s| frame.step <= s) {
             tracing::warn!(uav = %self.uav, step = frame.step, "the sim-server restarted: starting afresh");
             self.cao = Cao::new(self.params, self.seed).expect("parameters were validated in new");
-            self.obstacles = ObstacleMap::new();
+            self.surroundings.obstacles = ObstacleMap::new();
         }
         self.last_step = Some(frame.step);
         let pose = MonitorPose::new(frame.camera.position.x, frame.camera.position.y, frame.camera.yaw);
@@ -196,7 +217,7 @@ impl<D: Detector> AgentNode<D> {
     pub fn on_contributions(&mut self, c: &StepContributions) -> bool {
         let Some(open) = self.open.as_mut().filter(|o| o.step == c.step && o.delta.is_none()) else { return false };
         let Some(mine) = c.contributions.iter().find(|c| c.uav == self.uav) else { return false };
-        self.others = c.contributions.iter().filter(|o| o.uav != self.uav).map(|o| o.pose).collect();
+        self.surroundings.others = c.contributions.iter().filter(|o| o.uav != self.uav).map(|o| o.pose).collect();
         open.delta = Some(mine.delta);
         true
     }
@@ -213,13 +234,7 @@ impl<D: Detector> AgentNode<D> {
         let (target, held, delta) = match open.delta {
             Some(delta) => {
                 self.cao.observe(open.pose, delta);
-                let constraints = Constraints {
-                    config: self.constraints,
-                    area: &self.area,
-                    obstacles: &self.obstacles,
-                    altitude_m: open.altitude,
-                    others: &self.others,
-                };
+                let constraints = self.surroundings.at(open.altitude);
                 let decision = match self.steering {
                     Steering::Estimator => self.cao.decide(open.pose, &constraints),
                     Steering::Uniform => self.cao.decide_uniformly(open.pose, &constraints),
@@ -248,14 +263,7 @@ impl<D: Detector> AgentNode<D> {
     /// semi-exhaustive baseline) chooses from. Empty when no step is open.
     pub fn candidates(&mut self, count: usize) -> Vec<MonitorPose> {
         let Some(open) = &self.open else { return Vec::new() };
-        let constraints = Constraints {
-            config: self.constraints,
-            area: &self.area,
-            obstacles: &self.obstacles,
-            altitude_m: open.altitude,
-            others: &self.others,
-        };
-        self.cao.candidates(open.pose, &constraints, count)
+        self.cao.candidates(open.pose, &self.surroundings.at(open.altitude), count)
     }
 
     /// Closes the open step with a target chosen elsewhere (by a centralised search).
@@ -317,7 +325,7 @@ impl<D: Detector> AgentNode<D> {
                 (d > 0.0 && d < 60.0)
                     .then(|| camera::unproject(&frame.camera, k, u as f64 + 0.5, v as f64 + 0.5, d as f64))
             });
-        self.obstacles.insert(points.collect::<Vec<Point3>>());
+        self.surroundings.obstacles.insert(points.collect::<Vec<Point3>>());
         detections
     }
 }

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 pub enum Policy {
     /// Algorithms 1 + 2, as the swarm runs them.
     Convcao,
-    /// Algorithms 1 + 2 in the paper's own form: its counterfactual, Δ divided by the step norm, T = 30
+    /// Algorithms 1 + 2 in the paper's own form: its counterfactual, Δ divided by the step norm, T = 30, ρ = 3.5 m
     /// (`ContributionConfig::paper`, `CaoParams::paper`) — the previous default, for comparison.
     ConvcaoPaper,
     /// Every UAV holds its start pose.

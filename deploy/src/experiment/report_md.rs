@@ -15,24 +15,29 @@ steps (Fig. 3, \"acceptable\" by step 50) and ends at 47.64 against 50.97 for th
 /// defaults). The development seeds are apart from the reported ones.
 const CHANGES: &str = "## What it took to learn\n\n\
 In the paper's own form (\"paper's form\" above: J_cf,i from UAV i's previous detections, Δ_i divided by \
-max(‖W·Δx_i‖, ε = 0.05), T = 30) the swarm climbs in this city, but less and more slowly than it can. Three \
-things held it back, each measured on development seeds 100–107 (not the seeds reported here), 4 UAVs, 200 \
-steps, mean final J over area #1:\n\n\
+max(‖W·Δx_i‖, ε = 0.05), T = 30, ρ = 3.5 m) the swarm climbs in this city, but less and more slowly than it \
+can. Four things held it back, each measured on development seeds from 100 up (never the seeds reported here), \
+4 UAVs, 200 steps, mean final J:\n\n\
 1. **The counterfactual is biased by motion.** An object UAV i saw at k−1 has moved by k, so its stale detection \
 matches nobody and J_cf,i counts the object twice. The marginal difference Δ_i = m_i(k) − m_i(k−1), \
-m_i = J − J_−i (same-time scores only), has no stale match. Area #1 mean final J 51.5 → 57.5.\n\
+m_i = J − J_−i (same-time scores only), has no stale match. Area #1, seeds 100–107: 51.5 → 57.5.\n\
 2. **Dividing by the step norm amplifies noise.** A UAV that barely moved (held, or a tiny step) has its Δ \
 multiplied by up to 1/ε = 20, and J_i = Σ Δ_i accumulates it. Undivided, the marginal difference telescopes: \
 J_i(k) = m_i(k) + const, UAV i's own marginal contribution measured where it is now, so nothing accumulates. \
 Both together: 63.4.\n\
 3. **T = 30 samples of a noisy objective are few.** With J_i now a direct, noisy measurement, a window of 60 \
-averages twice the samples: 68.6 (area #2: 90.1 → 104.4, area #3: 35.3 → 43.0 from the paper's form). T = 90 \
-gave no more (68.9); a 20° yaw step, a quadratic basis and 80 candidates were tried and did worse.\n\n\
+averages twice the samples: 68.6. T = 90 gave no more (68.9); a 20° yaw step, a quadratic basis and 80 \
+candidates were tried and did worse.\n\
+4. **A 3.5 m stride is short for areas 120–270 m across.** With the richer city (below), measured again on \
+seeds 100–115: ρ = 5 m raised area #1 from 68.6 to 71.6 and area #3 from 57.3 to 60.9, and left area #2 within \
+its noise (99.6 → 97.6); ρ = 4.5 m and 60 candidates did no better. The airframe flies 4 m from rest in a 2 s \
+step, so the longest early strides (5.5 m) carry into the next step.\n\n\
 These are the defaults (`[coordinator] counterfactual = \"marginal_difference\"`, `[coordinator.delta] mode = \
-\"undivided\"`, `[algorithm] window = 60`); the paper's form stays selectable and is flown above on the same \
-seeds. The city changed too before any of this: area #1 had no parked vehicle and nothing standing still, so \
-nothing could be learned there; kerbside parking and people standing at bus stops, shop fronts and in \
-courtyards now make about 60 % of its objects still.";
+\"undivided\"`, `[algorithm] window = 60`, `step_m = 5.0`); the paper's form stays selectable and is flown \
+above on the same seeds. The city changed before any of this: area #1 had no parked vehicle and nothing standing \
+still, so nothing could be learned there; kerbside parking and people standing at bus stops, shop fronts and in \
+courtyards made about 60 % of its objects still. Area #3, the semi-urban district, then still had only 28 % (its \
+climb was 1.27); parking along its streets and residents in their front gardens now make it about 60 % too.";
 
 fn opt(v: Option<f64>) -> String {
     v.map_or("—".into(), |v| format!("{v:.2}"))

@@ -10,6 +10,7 @@ pub mod street;
 
 pub use ground::Surface;
 pub(crate) use ground::noise;
+use street::Kerbs;
 pub use street::StandingSpot;
 
 /// Colour of the ground at (x, y).
@@ -103,10 +104,14 @@ impl City {
                 let mut block = Block { index: (bx, by), district, parking: Vec::new(), bays: Vec::new() };
                 match district {
                     District::Office => office(&mut block, &mut rng, &mut solids, &mut parking_spots),
-                    District::SemiUrban => semi_urban(&block, &mut rng, &mut solids, &mut parking_spots),
+                    District::SemiUrban => {
+                        let (houses, plot) = semi_urban(&block, &mut rng, &mut solids, &mut parking_spots);
+                        street::kerbside_bays(&mut block, Kerbs::NorthSouth, &mut street_rng, &mut parking_spots);
+                        street::residents(&block, &houses, plot, &mut street_rng, &mut standing_spots);
+                    }
                     District::Mixed => {
                         mixed(&block, &mut rng, &mut solids);
-                        street::kerbside_bays(&mut block, &mut street_rng, &mut parking_spots);
+                        street::kerbside_bays(&mut block, Kerbs::All, &mut street_rng, &mut parking_spots);
                         street::standing_people(&block, &mut street_rng, &mut standing_spots);
                     }
                     District::Park => park(&block, &mut rng, &mut solids),
@@ -179,14 +184,22 @@ fn office(block: &mut Block, rng: &mut impl Rng, solids: &mut Vec<Solid>, spots:
     }
 }
 
-/// Rows of low houses with gardens and trees; cars parked in driveways.
-fn semi_urban(block: &Block, rng: &mut impl Rng, solids: &mut Vec<Solid>, spots: &mut Vec<ParkingSpot>) {
+/// Rows of low houses with gardens and trees; cars parked in driveways. Returns the centres of the houses'
+/// plots and the plots' size, for the residents in their gardens.
+fn semi_urban(
+    block: &Block,
+    rng: &mut impl Rng,
+    solids: &mut Vec<Solid>,
+    spots: &mut Vec<ParkingSpot>,
+) -> (Vec<[f64; 2]>, [f64; 2]) {
     let (lo, hi) = block.interior();
     let (cols, rows) = (4, 3);
     let (cw, rh) = ((hi[0] - lo[0]) / cols as f64, (hi[1] - lo[1]) / rows as f64);
+    let mut houses = Vec::with_capacity(cols * rows);
     for i in 0..cols {
         for j in 0..rows {
             let (cx, cy) = (lo[0] + (i as f64 + 0.5) * cw, lo[1] + (j as f64 + 0.5) * rh);
+            houses.push([cx, cy]);
             let (w, d) = (rng.random_range(7.0..10.0), rng.random_range(7.0..11.0));
             let h = rng.random_range(4.0..8.5);
             let color = [rng.random_range(170..240), rng.random_range(140..210), rng.random_range(110..180)];
@@ -199,6 +212,7 @@ fn semi_urban(block: &Block, rng: &mut impl Rng, solids: &mut Vec<Solid>, spots:
             }
         }
     }
+    (houses, [cw, rh])
 }
 
 /// Buildings along the block's edge around a courtyard, heights from 6 to 35 m.

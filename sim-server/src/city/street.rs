@@ -1,5 +1,6 @@
-//! Street life that stays put: cars parked along the kerbs of the mixed blocks, people waiting at bus stops,
-//! standing in front of the shops and gathered in the courtyards. This is what the paper's CityEnv has and a
+//! Street life that stays put: cars parked along the kerbs of the mixed blocks and the residential streets of
+//! the semi-urban district, people waiting at bus stops, standing in front of the shops, gathered in the
+//! courtyards and out in their front gardens. This is what the paper's CityEnv has and a
 //! city of moving traffic alone lacks: objects that are still there when a UAV comes back, so that where to
 //! look can be learned.
 //!
@@ -53,9 +54,23 @@ fn sides(block: &Block) -> [Side; 4] {
     ]
 }
 
-/// Kerbside bays of a mixed block: the bay rectangles (for the ground) and the parking places in them.
-pub fn kerbside_bays(block: &mut Block, rng: &mut impl Rng, spots: &mut Vec<ParkingSpot>) {
-    for (start, along, inward, length) in sides(block) {
+/// Which sides of a block have kerbside bays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kerbs {
+    /// All four (mixed blocks: the buildings stand back behind the bays).
+    All,
+    /// The north and south sides only (semi-urban blocks: the houses' gardens leave room there, while the
+    /// first and last columns of houses come within a bay's depth of the west and east sides).
+    NorthSouth,
+}
+
+/// Kerbside bays of a block: the bay rectangles (for the ground) and the parking places in them.
+pub fn kerbside_bays(block: &mut Block, kerbs: Kerbs, rng: &mut impl Rng, spots: &mut Vec<ParkingSpot>) {
+    let count = match kerbs {
+        Kerbs::All => 4,
+        Kerbs::NorthSouth => 2,
+    };
+    for (start, along, inward, length) in sides(block).into_iter().take(count) {
         let mid = BAY_DEPTH_M / 2.0;
         let (a, b) = (CORNER_CLEAR_M, length - CORNER_CLEAR_M);
         let p = |s: f64, d: f64| [start[0] + along[0] * s + inward[0] * d, start[1] + along[1] * s + inward[1] * d];
@@ -74,13 +89,59 @@ pub fn kerbside_bays(block: &mut Block, rng: &mut impl Rng, spots: &mut Vec<Park
     }
 }
 
+/// The heading of someone facing the street from a side with this inward normal.
+fn facing_street(inward: [f64; 2]) -> f64 {
+    (-inward[1]).atan2(-inward[0])
+}
+
 /// People who stand still around a mixed block: a bus stop on one of its sidewalks (some blocks), a few at
 /// the shop fronts, and a group in the courtyard.
 pub fn standing_people(block: &Block, rng: &mut impl Rng, out: &mut Vec<StandingSpot>) {
     let (lo, hi) = block.interior();
-    let face = |inward: [f64; 2]| (-inward[1]).atan2(-inward[0]); // towards the street
+    let face = facing_street;
     let sides = sides(block);
-    // A bus stop: a small crowd on the sidewalk, mid-side.
+    bus_stop(block, rng, out);
+    // Shop fronts: people on the frontage between the bays and the buildings.
+    for (start, along, inward, length) in sides {
+        for _ in 0..rng.random_range(0..=2) {
+            let u = rng.random_range(CORNER_CLEAR_M..length - CORNER_CLEAR_M);
+            let d = BAY_DEPTH_M + FRONTAGE_M * 0.5;
+            let (x, y) = (start[0] + along[0] * u + inward[0] * d, start[1] + along[1] * u + inward[1] * d);
+            out.push(StandingSpot { x, y, yaw: face(inward) + PI + rng.random_range(-1.0..1.0) });
+        }
+    }
+    // A group in the courtyard, around its middle: clear of the side wing (up to 18 m deep from the west
+    // frontage, 7.6 m west of the middle) and of the courtyard tree (6 m east of it).
+    let (cx, cy) = ((lo[0] + hi[0]) / 2.0 - 3.5, (lo[1] + hi[1]) / 2.0);
+    for _ in 0..rng.random_range(2..=7) {
+        let (x, y) = (cx + rng.random_range(-3.0..3.0), cy + rng.random_range(-5.0..5.0));
+        out.push(StandingSpot { x, y, yaw: rng.random_range(-PI..PI) });
+    }
+}
+
+/// People who stand still in a semi-urban block: a bus stop on some blocks, and residents out in the front
+/// garden of some houses (the open lawn south of each house, clear of its driveway and its tree).
+/// `houses` are the centres of the houses' plots and the plots' size.
+pub fn residents(block: &Block, houses: &[[f64; 2]], plot: [f64; 2], rng: &mut impl Rng, out: &mut Vec<StandingSpot>) {
+    bus_stop(block, rng, out);
+    for &[cx, cy] in houses {
+        if rng.random::<f64>() < GARDEN_SHARE {
+            for _ in 0..rng.random_range(1..=2) {
+                let x = cx + rng.random_range(-0.05..0.25) * plot[0];
+                let y = cy - rng.random_range(0.31..0.35) * plot[1];
+                out.push(StandingSpot { x, y, yaw: rng.random_range(-PI..PI) });
+            }
+        }
+    }
+}
+
+/// Share of the semi-urban houses with someone out in the front garden.
+const GARDEN_SHARE: f64 = 0.25;
+
+/// A bus stop on some blocks: a small crowd on the sidewalk, mid-side.
+fn bus_stop(block: &Block, rng: &mut impl Rng, out: &mut Vec<StandingSpot>) {
+    let face = facing_street;
+    let sides = sides(block);
     if rng.random::<f64>() < 0.5 {
         let (start, along, inward, length) = sides[rng.random_range(0..4)];
         let s = length / 2.0 + rng.random_range(-8.0..8.0);
@@ -92,21 +153,6 @@ pub fn standing_people(block: &Block, rng: &mut impl Rng, out: &mut Vec<Standing
                 out.push(StandingSpot { x, y, yaw: face(inward) + rng.random_range(-0.5..0.5) });
             }
         }
-    }
-    // Shop fronts: people on the frontage between the bays and the buildings.
-    for (start, along, inward, length) in sides {
-        for _ in 0..rng.random_range(0..=2) {
-            let u = rng.random_range(CORNER_CLEAR_M..length - CORNER_CLEAR_M);
-            let d = BAY_DEPTH_M + FRONTAGE_M * 0.5;
-            let (x, y) = (start[0] + along[0] * u + inward[0] * d, start[1] + along[1] * u + inward[1] * d);
-            out.push(StandingSpot { x, y, yaw: face(inward) + PI + rng.random_range(-1.0..1.0) });
-        }
-    }
-    // A group in the courtyard, around its middle (the courtyard tree stands 6 m east of it).
-    let (cx, cy) = ((lo[0] + hi[0]) / 2.0 - 4.0, (lo[1] + hi[1]) / 2.0);
-    for _ in 0..rng.random_range(2..=7) {
-        let (x, y) = (cx + rng.random_range(-4.0..3.0), cy + rng.random_range(-5.0..5.0));
-        out.push(StandingSpot { x, y, yaw: rng.random_range(-PI..PI) });
     }
 }
 
@@ -125,6 +171,28 @@ pub const KERB_TO_BAY_M: f64 = ROAD_HALF_WIDTH_M + SIDEWALK_M;
 mod tests {
     use super::*;
     use crate::city::{BLOCK_PITCH_M, City, District};
+
+    #[test]
+    fn semi_urban_streets_have_parking_and_residents_stand_clear_of_the_houses() {
+        for seed in 0..6 {
+            let city = City::generate(seed);
+            let semi = |x: f64, y: f64| city.block_at(x, y).is_some_and(|b| b.district == District::SemiUrban);
+            let on_bay = |x: f64, y: f64| city.block_at(x, y).is_some_and(|b| bay_at(b, x, y).is_some());
+            let blocks = city.blocks.iter().filter(|b| b.district == District::SemiUrban).count();
+            let kerbside = city.parking_spots.iter().filter(|s| semi(s.x, s.y) && on_bay(s.x, s.y)).count();
+            assert!(kerbside > 8 * blocks, "{kerbside} kerbside places on {blocks} semi-urban blocks");
+            let residents = city.standing_spots.iter().filter(|s| semi(s.x, s.y)).count();
+            assert!(residents > blocks, "{residents} people standing in {blocks} semi-urban blocks");
+            let facades: Vec<_> = city.solids.iter().filter(|s| s.material == crate::solid::Material::Facade).collect();
+            let inside = |x: f64, y: f64, margin: f64| facades.iter().any(|b| b.footprint_contains(x, y, margin));
+            for spot in &city.parking_spots {
+                assert!(!inside(spot.x, spot.y, 0.9), "a car parked inside a building: {spot:?}");
+            }
+            for spot in &city.standing_spots {
+                assert!(!inside(spot.x, spot.y, 0.3), "a person standing inside a building: {spot:?}");
+            }
+        }
+    }
 
     #[test]
     fn bays_keep_clear_of_junctions_and_the_roundabout() {

@@ -55,11 +55,24 @@ pub struct TimeoutSection {
     pub delta_ms: u64,
     /// The sim-server waits this long for the live UAVs' commands before it advances anyway.
     pub commands_ms: u64,
+    /// A UAV whose command was missing this many steps in a row leaves the lockstep (nobody waits for it) until
+    /// it commands in time again: an agent that is alive but silent costs `commands_ms` a few times, not forever.
+    pub silent_steps: u32,
+    /// With no live agent the sim-server waits this long for one (saying so in its log), then fails the run:
+    /// steps nobody flew are never counted as flown.
+    pub empty_ms: u64,
 }
 
 impl Default for TimeoutSection {
     fn default() -> Self {
-        Self { start_ms: 60_000, detections_ms: 1500, delta_ms: 2500, commands_ms: 4000 }
+        Self {
+            start_ms: 60_000,
+            detections_ms: 1500,
+            delta_ms: 2500,
+            commands_ms: 4000,
+            silent_steps: 3,
+            empty_ms: 20_000,
+        }
     }
 }
 
@@ -145,6 +158,12 @@ impl Common {
             if !(10..=600_000).contains(&v) {
                 return Err(field_error(field, format!("{v} is outside 10..=600000")));
             }
+        }
+        if !(1..=10_000).contains(&t.silent_steps) {
+            return Err(field_error("timeouts.silent_steps", format!("{} is outside 1..=10000", t.silent_steps)));
+        }
+        if !(100..=3_600_000).contains(&t.empty_ms) {
+            return Err(field_error("timeouts.empty_ms", format!("{} is outside 100..=3600000", t.empty_ms)));
         }
         if !(t.detections_ms < t.delta_ms && t.delta_ms < t.commands_ms) {
             return Err(field_error(

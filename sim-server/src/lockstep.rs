@@ -4,8 +4,11 @@
 //! each UAV's state and, for the live ones, its sensor frame, the ground truth, and the tick (published last,
 //! so that whoever sees it can fetch everything of the step).
 //!
-//! A UAV is live while its agent's liveliness token exists. A UAV whose agent died stays in the world,
-//! hovering, out of the lockstep; an agent restarted with the same id gets it back by asking to spawn again.
+//! A UAV is live while its agent's liveliness token exists and it has not gone silent: one whose command was
+//! missing [`Lockstep::silent_after`] steps in a row is no longer waited for (nor listed in the tick), but still
+//! gets its frames, and is back from the step after its next command in time. A UAV whose agent died stays in
+//! the world, hovering, out of the lockstep; an agent restarted with the same id gets it back by asking to spawn
+//! again.
 
 use crate::camera::CameraSpec;
 use crate::dataset::sample_pose;
@@ -18,7 +21,7 @@ use convcao_proto::{Message, MonitorPose, Refusals, UavId};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::collections::{BTreeMap, BTreeSet};
-use tracing::info;
+use tracing::{info, warn};
 
 /// The `[sim]` section of the run's file: how the world behaves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -67,6 +70,14 @@ pub struct Lockstep {
     pub refusals: Refusals,
     /// UAVs spawned since the start.
     pub spawned: u64,
+    /// Missed commands in a row after which a live UAV leaves the lockstep.
+    pub silent_after: u32,
+    /// Consecutive steps each UAV's command was missing.
+    missed: BTreeMap<UavId, u32>,
+    /// UAVs out of the lockstep for missing their commands.
+    silent: BTreeSet<UavId>,
+    /// Times a UAV went silent since the start.
+    pub silenced: u64,
 }
 
 impl Lockstep {
@@ -85,6 +96,10 @@ impl Lockstep {
             pending_despawns: BTreeSet::new(),
             refusals: Refusals::default(),
             spawned: 0,
+            silent_after: 3,
+            missed: BTreeMap::new(),
+            silent: BTreeSet::new(),
+            silenced: 0,
         }
     }
 
@@ -114,6 +129,10 @@ impl Lockstep {
             "out_of_world"
         } else {
             self.world.uavs.get_mut(&uav).expect("checked").target = cmd.target;
+            self.missed.remove(&uav);
+            if self.silent.remove(&uav) {
+                info!(%uav, "commanded in time again: back in the lockstep from the next step");
+            }
             return Some(uav);
         };
         self.refusals.refuse("command", key, reason);
@@ -149,9 +168,26 @@ impl Lockstep {
         }
     }
 
-    /// A liveliness sample of an agent's token.
+    /// A liveliness sample of an agent's token. An agent that comes or goes starts with a clean record.
     pub fn on_liveliness(&mut self, key: &str, up: bool) {
         self.membership.on_sample(key, up, &mut self.refusals);
+        if let Ok(uav) = self.keys.uav_of(key) {
+            self.missed.remove(&uav);
+            self.silent.remove(&uav);
+        }
+    }
+
+    /// The step advanced without these live UAVs' commands: each one that has now missed
+    /// [`Lockstep::silent_after`] in a row leaves the lockstep.
+    pub fn missed_commands(&mut self, missing: &BTreeSet<UavId>) {
+        for &uav in missing {
+            let n = self.missed.entry(uav).or_default();
+            *n += 1;
+            if *n >= self.silent_after && self.silent.insert(uav) {
+                self.silenced += 1;
+                warn!(%uav, missed = *n, "no command for several steps: out of the lockstep until it commands in time");
+            }
+        }
     }
 
     /// Whether the agent of `uav` is alive.
@@ -194,8 +230,13 @@ impl Lockstep {
         sample_pose(&mut rng, area)
     }
 
-    /// UAVs in the world whose agents are alive.
+    /// UAVs in the lockstep: in the world, their agents alive, and not silent.
     pub fn live(&self) -> Vec<UavId> {
+        self.alive().into_iter().filter(|id| !self.silent.contains(id)).collect()
+    }
+
+    /// UAVs in the world whose agents are alive, silent ones included: they all get their frames.
+    pub fn alive(&self) -> Vec<UavId> {
         self.world.uavs.keys().copied().filter(|id| self.membership.contains(id)).collect()
     }
 

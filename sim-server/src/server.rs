@@ -25,6 +25,10 @@ pub struct ServerConfig {
     pub start_timeout: Duration,
     /// Stop after this many steps.
     pub max_steps: Option<u64>,
+    /// Missed commands in a row after which a UAV leaves the lockstep until it commands in time again.
+    pub silent_steps: u32,
+    /// With no live UAV, wait this long for one, then fail.
+    pub empty_timeout: Duration,
     pub publish_truth: bool,
 }
 
@@ -38,6 +42,20 @@ pub struct ServerSummary {
     pub rejected: Refusals,
     pub spawned: u64,
     pub collisions: u64,
+    /// Times a UAV left the lockstep for missing its commands.
+    pub silenced: u64,
+}
+
+/// Why the server stopped before its last step.
+#[derive(Debug, thiserror::Error)]
+pub enum ServeError {
+    #[error(
+        "no live agent for {waited_s:.0} s at step {step} (every agent died or was cut off): the run stops here \
+         rather than count steps nobody flew"
+    )]
+    Empty { step: u64, waited_s: f64 },
+    #[error("{0}")]
+    Zenoh(String),
 }
 
 enum Event {
@@ -69,10 +87,12 @@ pub async fn serve(
         .map_err(|e| anyhow::anyhow!("cannot declare the liveliness token: {e}"))?;
 
     let mut sim = Lockstep::new(config.world, keys.clone());
+    sim.silent_after = config.silent_steps;
     let mut summary = ServerSummary::default();
     let finish = |sim: &Lockstep, mut summary: ServerSummary| {
         summary.rejected = sim.refusals.clone();
         summary.spawned = sim.spawned;
+        summary.silenced = sim.silenced;
         summary
     };
     // One event into the lockstep; the UAV whose command for this step it was.
@@ -92,7 +112,8 @@ pub async fn serve(
     loop {
         sim.apply_boundary();
         let n = sim.world.uavs.len();
-        if n >= config.expect_uavs.max(1) || Instant::now() >= start_deadline && n > 0 {
+        // Past the deadline with nobody at all, the empty-swarm wait below decides.
+        if n >= config.expect_uavs.max(1) || Instant::now() >= start_deadline {
             break;
         }
         tokio::select! {
@@ -106,8 +127,32 @@ pub async fn serve(
     }
     loop {
         sim.apply_boundary();
+        if sim.alive().is_empty() {
+            // Nobody to fly for: wait for an agent (a restarted one, a healed link), bounded.
+            warn!(
+                step = sim.world.step,
+                wait_s = config.empty_timeout.as_secs_f64(),
+                "no live agent: waiting for one before the step goes on"
+            );
+            let deadline = tokio::time::Instant::now() + config.empty_timeout;
+            while sim.alive().is_empty() {
+                tokio::select! {
+                    _ = &mut stop => return Ok(finish(&sim, summary)),
+                    _ = tokio::time::sleep_until(deadline) => {
+                        let waited_s = config.empty_timeout.as_secs_f64();
+                        return Err(ServeError::Empty { step: sim.world.step, waited_s }.into());
+                    }
+                    event = inbox.recv() => match event {
+                        Some(e) => { handle(&mut sim, &inbox, e); }
+                        None => return Ok(finish(&sim, summary)),
+                    },
+                }
+                sim.apply_boundary();
+            }
+            info!(step = sim.world.step, live = ?sim.alive(), "an agent is back: the run goes on");
+        }
         let live = sim.live();
-        publish_step(session, &keys, &sim, &live, config.publish_truth).await?;
+        publish_step(session, &keys, &sim, &sim.alive(), &live, config.publish_truth).await?;
         // Wait for every live UAV's command for this step, or the timeout.
         let deadline = tokio::time::Instant::now() + config.step_timeout;
         let mut waiting: BTreeSet<UavId> = live.iter().copied().collect();
@@ -117,6 +162,7 @@ pub async fn serve(
                 _ = tokio::time::sleep_until(deadline) => {
                     summary.timed_out_steps += 1;
                     warn!(step = sim.world.step, missing = ?waiting, "step timed out waiting for commands");
+                    sim.missed_commands(&waiting);
                     break;
                 }
                 event = inbox.recv() => match event {
@@ -135,19 +181,21 @@ pub async fn serve(
         if config.max_steps.is_some_and(|m| sim.world.step >= m) {
             // Publish the final state so agents see the last tick, then stop.
             let live = sim.live();
-            publish_step(session, &keys, &sim, &live, config.publish_truth).await?;
+            publish_step(session, &keys, &sim, &sim.alive(), &live, config.publish_truth).await?;
             info!(steps = sim.world.step, "reached the last step");
             return Ok(finish(&sim, summary));
         }
     }
 }
 
-/// Every UAV's state, the live UAVs' frames (each published as soon as it is rendered, so the first agent
-/// starts while the others' frames render), the ground truth, then the tick.
+/// Every UAV's state, the frames of the UAVs whose agents are alive (each published as soon as it is rendered,
+/// so the first agent starts while the others' frames render), the ground truth, then the tick for the `live`
+/// UAVs of the lockstep.
 async fn publish_step(
     session: &zenoh::Session,
     keys: &Keys,
     sim: &Lockstep,
+    alive: &[UavId],
     live: &[UavId],
     with_truth: bool,
 ) -> anyhow::Result<()> {
@@ -157,7 +205,7 @@ async fn publish_step(
         if let Some(state) = sim.state_of(id) {
             publish(session, keys.state(id), encode(&state)).await.map_err(z)?;
         }
-        if live.contains(&id)
+        if alive.contains(&id)
             && let Some(frame) = sim.frame_of(id, &objects)
         {
             publish(session, keys.frame(id), encode(&frame)).await.map_err(z)?;

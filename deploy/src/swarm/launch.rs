@@ -56,11 +56,11 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
     let (mut first, mut last): (Option<Instant>, Option<Instant>) = (None, None);
     let mut last_progress = Instant::now();
     let stall = Duration::from_millis(file.timeouts.start_ms + 30_000);
-    let ctrl_c = tokio::signal::ctrl_c();
+    let ctrl_c = convcao_proto::net::shutdown_signal();
     tokio::pin!(ctrl_c);
     let outcome: Result<(), String> = loop {
         tokio::select! {
-            _ = &mut ctrl_c => break Err("interrupted (Ctrl-C): the swarm was stopped".to_string()),
+            _ = &mut ctrl_c => break Err("interrupted (Ctrl-C or SIGTERM): the swarm was stopped".to_string()),
             seen = observer.next_step(Duration::from_millis(250)) => {
                 if let Some(s) = seen {
                     first.get_or_insert(s.at);

@@ -1,5 +1,10 @@
 //! The swarm's OS processes: started with the run's file and their own log under the run directory, stopped
 //! with SIGTERM and, past a grace period, SIGKILL. Dropping a [`Processes`] stops whatever is still running.
+//!
+//! Each child runs in a process group of its own (a Ctrl-C at the terminal reaches the launcher, which stops
+//! them in order) and dies with the launcher: the kernel sends it SIGKILL when the launcher's thread that
+//! started it ends, a SIGKILL of the launcher included (Linux `PR_SET_PDEATHSIG`), so no orphan keeps
+//! reconnecting to the next run's router.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -62,7 +67,9 @@ impl Processes {
             .create(true)
             .append(true)
             .open(self.dir.join("logs").join(format!("{name}.log")))?;
-        let child = Command::new(program)
+        let mut command = Command::new(program);
+        tie_to_launcher(&mut command);
+        let child = command
             .args(args)
             .stdin(Stdio::null())
             .stdout(log.try_clone()?)
@@ -160,6 +167,26 @@ impl Processes {
         for (_, mut c) in std::mem::take(&mut self.children) {
             let _ = c.wait();
         }
+    }
+}
+
+/// Puts the child in its own process group and has the kernel kill it when the launcher dies.
+fn tie_to_launcher(command: &mut Command) {
+    use std::os::unix::process::CommandExt;
+    let launcher = std::process::id();
+    command.process_group(0);
+    // SAFETY: between fork and exec the closure only makes two async-signal-safe system calls.
+    unsafe {
+        command.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // The launcher may have died before the prctl took effect: then nobody would kill this child.
+            if libc::getppid() as u32 != launcher {
+                return Err(std::io::Error::other("the launcher is gone"));
+            }
+            Ok(())
+        });
     }
 }
 

@@ -29,6 +29,8 @@ pub fn main_with(program: &str, default_filter: &str, body: impl FnOnce() -> any
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| default_filter.into()),
         )
         .with_writer(std::io::stderr)
+        // Colours for a terminal only: the launcher sends each process's output to a log file.
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
     match body() {
         Ok(()) => ExitCode::SUCCESS,

@@ -43,6 +43,12 @@ pub struct ServeArgs {
     start_timeout_ms: u64,
     #[arg(long)]
     max_steps: Option<u64>,
+    /// Missed commands in a row after which a UAV leaves the lockstep until it commands in time again.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    silent_steps: u32,
+    /// With no live agent, wait this long for one, then fail, ms.
+    #[arg(long, default_value_t = 20_000, value_parser = clap::value_parser!(u64).range(100..=3_600_000))]
+    empty_timeout_ms: u64,
     /// Do not publish ground truth.
     #[arg(long)]
     no_truth: bool,
@@ -63,6 +69,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         expect_uavs: run.uavs as usize,
         start_timeout: Duration::from_millis(t.start_ms),
         max_steps: Some(run.steps),
+        silent_steps: t.silent_steps,
+        empty_timeout: Duration::from_millis(t.empty_ms),
         publish_truth: false,
     };
     let net = convcao_proto::net::NetConfig::client_of(&file.common.zenoh);
@@ -82,6 +90,8 @@ pub fn serve(args: &ServeArgs) -> anyhow::Result<()> {
         expect_uavs: args.expect_uavs,
         start_timeout: Duration::from_millis(args.start_timeout_ms),
         max_steps: args.max_steps,
+        silent_steps: args.silent_steps,
+        empty_timeout: Duration::from_millis(args.empty_timeout_ms),
         publish_truth: !args.no_truth,
     };
     serve_and_report(config, args.net.config()?.zenoh()?, args.summary.as_ref())

@@ -1,0 +1,133 @@
+//! The launcher as its user's shell sees it: `swarm run` killed with SIGKILL takes every process of the run with
+//! it, and a run whose agents all die ends with a non-zero exit and a message that says so, not a success.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("convcao-supervision-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).unwrap().port()
+}
+
+/// `swarm run` of a long run on a port of its own, `extra` TOML appended to the run's file.
+fn launch(dir: &Path, name: &str, uavs: u32, extra: &str) -> Child {
+    let file = dir.join("swarm.toml");
+    let text = format!(
+        "[run]\nname = \"{name}\"\nuavs = {uavs}\nsteps = 100000\n\n[zenoh]\nrouter = \"tcp/127.0.0.1:{}\"\n\n{extra}",
+        free_port()
+    );
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join("run");
+    Command::new(env!("CARGO_BIN_EXE_swarm"))
+        .args(["run", "--config", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Lines in the run log so far.
+fn logged_steps(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("run").join("run.jsonl")).map_or(0, |t| t.lines().count())
+}
+
+fn wait_for_steps(dir: &Path, launcher: &mut Child, steps: usize) {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while logged_steps(dir) < steps {
+        assert!(launcher.try_wait().unwrap().is_none(), "the launcher ended before step {steps}");
+        assert!(Instant::now() < deadline, "no {steps} steps in 120 s; logs in {}", dir.display());
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// One process's parent pid and state letter, from /proc; `None` once it is gone.
+fn stat(pid: u32) -> Option<(u32, char)> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // pid (comm) state ppid …; comm may hold spaces, so split after its closing parenthesis.
+    let rest = &text[text.rfind(')')? + 2..];
+    let mut fields = rest.split_whitespace();
+    let state = fields.next()?.chars().next()?;
+    Some((fields.next()?.parse().ok()?, state))
+}
+
+/// The processes whose parent is `parent`.
+fn children_of(parent: u32) -> Vec<u32> {
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().to_str()?.parse::<u32>().ok())
+        .filter(|&pid| stat(pid).is_some_and(|(ppid, _)| ppid == parent))
+        .collect()
+}
+
+/// Still running: present and not a zombie waiting to be reaped.
+fn running(pid: u32) -> bool {
+    stat(pid).is_some_and(|(_, state)| state != 'Z' && state != 'X')
+}
+
+fn command_line(pid: u32) -> String {
+    std::fs::read(format!("/proc/{pid}/cmdline"))
+        .map(|b| String::from_utf8_lossy(&b).replace('\0', " "))
+        .unwrap_or_default()
+}
+
+#[test]
+fn a_killed_launcher_leaves_no_process_of_its_run() {
+    let dir = scratch("sigkill");
+    let mut launcher = launch(&dir, "sigkill", 2, "");
+    wait_for_steps(&dir, &mut launcher, 3);
+    let children = children_of(launcher.id());
+    assert_eq!(children.len(), 4, "sim-server, coordinator and two agents: {children:?}");
+    launcher.kill().unwrap(); // SIGKILL: no handler of the launcher runs
+    launcher.wait().unwrap();
+    let killed = Instant::now();
+    while children.iter().any(|&c| running(c)) && killed.elapsed() < Duration::from_secs(5) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let gone_s = killed.elapsed().as_secs_f64();
+    let left: Vec<String> = children.iter().filter(|&&c| running(c)).map(|&c| command_line(c)).collect();
+    for &c in &children {
+        if running(c) {
+            let _ = Command::new("kill").args(["-KILL", &c.to_string()]).status();
+        }
+    }
+    assert!(left.is_empty(), "still running {gone_s:.1} s after the launcher's SIGKILL: {left:?}");
+    eprintln!("every child gone {gone_s:.2} s after the launcher's SIGKILL");
+    assert!(gone_s < 2.0, "the children took {gone_s:.2} s to go");
+}
+
+#[test]
+fn a_run_whose_agents_all_die_fails_and_says_why() {
+    let dir = scratch("empty");
+    let mut launcher = launch(&dir, "empty", 2, "[timeouts]\nempty_ms = 3000\n");
+    wait_for_steps(&dir, &mut launcher, 3);
+    let agents: Vec<u32> =
+        children_of(launcher.id()).into_iter().filter(|&c| command_line(c).contains("/agent run")).collect();
+    assert_eq!(agents.len(), 2, "two agent processes");
+    for a in &agents {
+        Command::new("kill").args(["-KILL", &a.to_string()]).status().unwrap();
+    }
+    let killed = Instant::now();
+    let deadline = killed + Duration::from_secs(60);
+    let status = loop {
+        if let Some(s) = launcher.try_wait().unwrap() {
+            break s;
+        }
+        assert!(Instant::now() < deadline, "the launcher still runs 60 s after every agent died");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let out = launcher.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    eprintln!("the launcher ended {:.1} s after the agents: {status}\n{err}", killed.elapsed().as_secs_f64());
+    assert!(!status.success(), "a run nobody flew to its end was reported as a success");
+    assert!(err.contains("no live agent"), "the message does not say why: {err}");
+    let steps = logged_steps(&dir);
+    assert!((3..100_000).contains(&steps), "{steps} steps logged");
+}

@@ -2,6 +2,7 @@
 //! with the field named (a radius or an ε out of range would otherwise fail every step, or make Δ NaN).
 
 use crate::counterfactual::{ContributionConfig, DeltaMode};
+use crate::runlog::RunLogSection;
 use convcao_proto::config::{Common, ConfigError, check_range};
 use convcao_proto::process::RunFile;
 use serde::Deserialize;
@@ -12,6 +13,7 @@ pub struct CoordinatorFile {
     #[serde(flatten)]
     pub common: Common,
     pub coordinator: ContributionConfig,
+    pub runlog: RunLogSection,
 }
 
 impl ContributionConfig {
@@ -34,7 +36,8 @@ impl RunFile for CoordinatorFile {
 
     fn validate(&self) -> Result<(), ConfigError> {
         self.common.validate()?;
-        self.coordinator.validate()
+        self.coordinator.validate()?;
+        self.runlog.validate()
     }
 }
 

@@ -43,6 +43,8 @@ struct Open {
 }
 
 pub struct Lockstep {
+    /// Written into every record (`[run] id`).
+    run_id: String,
     keys: Keys,
     steps: u64,
     contribution: ContributionConfig,
@@ -65,6 +67,7 @@ impl Lockstep {
     pub fn new(keys: Keys, steps: u64, contribution: ContributionConfig, log: &[StepRecord]) -> Self {
         let last = log.last();
         Self {
+            run_id: last.map(|r| r.run_id.clone()).unwrap_or_default(),
             membership: Membership::new(keys.clone()),
             keys,
             steps,
@@ -78,6 +81,12 @@ impl Lockstep {
             resumed: last.is_some(),
             sim_restarted: false,
         }
+    }
+
+    /// Logs every step under this run id (by default the id of the log it continues, if any).
+    pub fn with_run_id(mut self, id: impl Into<String>) -> Self {
+        self.run_id = id.into();
+        self
     }
 
     /// Every step has been scored.
@@ -218,6 +227,7 @@ impl Lockstep {
             info!(step, ?joined, ?left, "members changed");
         }
         let record = StepRecord {
+            run_id: self.run_id.clone(),
             step,
             j,
             unique_objects,

@@ -39,6 +39,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         steps: file.common.run.steps,
         detections_timeout: Duration::from_millis(file.common.timeouts.detections_ms),
         log: cli.log,
+        run_id: file.common.run.id.clone(),
+        log_sync: file.runlog,
         contribution: file.coordinator,
     };
     runtime(1)?.block_on(async {

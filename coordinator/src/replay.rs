@@ -97,6 +97,7 @@ mod tests {
                 let (j, unique_objects, detections, uavs) = score_uavs(now.clone(), &previous, config).unwrap();
                 previous = uavs.clone();
                 StepRecord {
+                    run_id: "replayed".into(),
                     step: k as u64,
                     j,
                     unique_objects,

@@ -1,5 +1,6 @@
-//! The run log: one JSON line per scored step, appended (and flushed) before the step's Δ are published, so
-//! that a coordinator killed at any point restarts from the last line it wrote. Each line holds every UAV's
+//! The run log: one JSON line per scored step, appended (and, by default, synced to disk) before the step's Δ
+//! are published, so that a coordinator killed at any point, or a host that lost power, restarts from the last
+//! line it wrote. Every line carries the run's id, so that one run's log is never continued by another. Each line holds every UAV's
 //! detections of the step, so the log alone reproduces J and every Δ (`swarm replay`, [`crate::replay`]) and a
 //! restarted coordinator has the previous step to compute Δ from.
 
@@ -8,7 +9,7 @@ use convcao_proto::{ClassId, MonitorPose, Point3, UavId};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
-use std::io::{BufRead, BufReader, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// One UAV's part of a step.
@@ -60,6 +61,9 @@ mod compact {
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StepRecord {
+    /// The run this step belongs to (`[run] id`; empty in logs written before it was recorded).
+    #[serde(default)]
+    pub run_id: String,
     pub step: u64,
     /// J(k), the unique-object score.
     pub j: f64,
@@ -85,9 +89,36 @@ pub struct StepRecord {
     pub sim_restarted: bool,
 }
 
+/// The `[runlog]` section of the run's file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunLogSection {
+    /// Sync the log to disk (fdatasync) every this many steps; 0 leaves it to the operating system (faster on
+    /// slow disks, but a power loss may take the last steps with it).
+    pub sync_every_steps: u32,
+}
+
+impl Default for RunLogSection {
+    fn default() -> Self {
+        Self { sync_every_steps: 1 }
+    }
+}
+
+impl RunLogSection {
+    pub fn validate(&self) -> Result<(), convcao_proto::config::ConfigError> {
+        if self.sync_every_steps > 100_000 {
+            let reason = format!("{} is outside 0..=100000", self.sync_every_steps);
+            return Err(convcao_proto::config::field_error("runlog.sync_every_steps", reason));
+        }
+        Ok(())
+    }
+}
+
 pub struct RunLog {
     path: PathBuf,
     file: File,
+    sync_every: u32,
+    unsynced: u32,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -96,55 +127,105 @@ pub enum RunLogError {
     Io { path: PathBuf, reason: String },
     #[error("run log {path}, line {line}: {reason}")]
     Corrupt { path: PathBuf, line: usize, reason: String },
+    #[error(
+        "run log {path} belongs to run {logged:?}, not to this run ({ours:?}): choose another log, or set \
+         [run] id = {logged:?} to continue it"
+    )]
+    OtherRun { path: PathBuf, logged: String, ours: String },
 }
 
 impl RunLog {
     /// Opens (or creates) the log and returns the records already in it. A torn last line (the process died
-    /// mid-write) is dropped and the file truncated to the last complete line; any other bad line is an error.
+    /// mid-write) is dropped and the file truncated to the last complete line; a complete last record that
+    /// only lacks its newline is kept and the newline written; any other bad line is an error.
     pub fn open(path: &Path) -> Result<(Self, Vec<StepRecord>), RunLogError> {
         let io = |e: std::io::Error| RunLogError::Io { path: path.to_path_buf(), reason: e.to_string() };
-        let (records, good_len) = if path.exists() { parse(path)? } else { (Vec::new(), 0) };
-        let file = OpenOptions::new().create(true).append(true).open(path).map_err(io)?;
-        file.set_len(good_len).map_err(io)?;
-        Ok((Self { path: path.to_path_buf(), file }, records))
+        let parsed = if path.exists() { parse(path)? } else { Parsed::default() };
+        let mut file = OpenOptions::new().create(true).append(true).open(path).map_err(io)?;
+        file.set_len(parsed.good_len).map_err(io)?;
+        if parsed.needs_newline {
+            file.write_all(b"\n").and_then(|()| file.sync_data()).map_err(io)?;
+        }
+        Ok((Self { path: path.to_path_buf(), file, sync_every: 1, unsynced: 0 }, parsed.records))
+    }
+
+    /// Syncs to disk every `steps` appends (0: never, left to the operating system).
+    pub fn with_sync_every(mut self, steps: u32) -> Self {
+        self.sync_every = steps;
+        self
     }
 
     /// The records of a log, read only (a torn last line is left out, the file is not touched).
     pub fn read(path: &Path) -> Result<Vec<StepRecord>, RunLogError> {
-        parse(path).map(|(records, _)| records)
+        parse(path).map(|p| p.records)
     }
 
     pub fn append(&mut self, record: &StepRecord) -> Result<(), RunLogError> {
+        let io = |e: std::io::Error| RunLogError::Io { path: self.path.clone(), reason: e.to_string() };
         let mut line = serde_json::to_string(record).expect("records serialise");
         line.push('\n');
-        self.file
-            .write_all(line.as_bytes())
-            .and_then(|()| self.file.flush())
-            .map_err(|e| RunLogError::Io { path: self.path.clone(), reason: e.to_string() })
+        self.file.write_all(line.as_bytes()).and_then(|()| self.file.flush()).map_err(io)?;
+        self.unsynced += 1;
+        if self.sync_every > 0 && self.unsynced >= self.sync_every {
+            self.file.sync_data().map_err(io)?;
+            self.unsynced = 0;
+        }
+        Ok(())
     }
 }
 
-/// The complete records of the log at `path` and the length of the file they fill; a torn last line is
-/// left out, any other bad line is an error.
-fn parse(path: &Path) -> Result<(Vec<StepRecord>, u64), RunLogError> {
-    let io = |e: std::io::Error| RunLogError::Io { path: path.to_path_buf(), reason: e.to_string() };
-    let lines: Vec<String> =
-        BufReader::new(File::open(path).map_err(io)?).lines().collect::<Result<_, _>>().map_err(io)?;
-    let mut records = Vec::with_capacity(lines.len());
-    let mut good_len = 0u64;
+/// The id a coordinator logs under: the run file's (refused when the log it continues is another run's), else
+/// the id of the log it continues, else a `fresh` one.
+pub fn run_id_for(
+    path: &Path,
+    configured: &str,
+    log: &[StepRecord],
+    fresh: impl FnOnce() -> String,
+) -> Result<String, RunLogError> {
+    let logged = log.last().map(|r| r.run_id.as_str()).filter(|id| !id.is_empty());
+    match (configured, logged) {
+        ("", Some(logged)) => Ok(logged.to_string()),
+        ("", None) => Ok(fresh()),
+        (ours, Some(logged)) if ours != logged => {
+            Err(RunLogError::OtherRun { path: path.to_path_buf(), logged: logged.into(), ours: ours.into() })
+        }
+        (ours, _) => Ok(ours.to_string()),
+    }
+}
+
+#[derive(Default)]
+struct Parsed {
+    records: Vec<StepRecord>,
+    /// Bytes of the file the complete records fill.
+    good_len: u64,
+    /// The last record is complete but its newline is missing.
+    needs_newline: bool,
+}
+
+/// The complete records of the log at `path`; a torn last line is left out, any other bad line is an error.
+fn parse(path: &Path) -> Result<Parsed, RunLogError> {
+    let bytes = std::fs::read(path).map_err(|e| RunLogError::Io { path: path.to_path_buf(), reason: e.to_string() })?;
+    // The text after the last newline is the last segment: empty when the file ends with its newline.
+    let segments: Vec<&[u8]> = bytes.split(|b| *b == b'\n').collect();
+    let ends_with_newline = segments.last().is_some_and(|s| s.is_empty());
+    let lines = if ends_with_newline { &segments[..segments.len() - 1] } else { &segments[..] };
+    let mut parsed = Parsed { records: Vec::with_capacity(lines.len()), ..Parsed::default() };
     for (i, line) in lines.iter().enumerate() {
-        match serde_json::from_str::<StepRecord>(line) {
+        let last = i + 1 == lines.len();
+        match serde_json::from_slice::<StepRecord>(line) {
             Ok(r) => {
-                records.push(r);
-                good_len += line.len() as u64 + 1;
+                parsed.records.push(r);
+                let newline = !(last && !ends_with_newline);
+                parsed.good_len += line.len() as u64 + u64::from(newline);
+                parsed.needs_newline = !newline;
             }
-            Err(_) if i + 1 == lines.len() => {
-                tracing::warn!(path = %path.display(), "leaving out a torn last line of the run log");
+            Err(_) if last => {
+                tracing::warn!(path = %path.display(), bytes = line.len(), "leaving out a torn last line of the run log");
             }
             Err(e) => return Err(RunLogError::Corrupt { path: path.into(), line: i + 1, reason: e.to_string() }),
         }
     }
-    Ok((records, good_len))
+    Ok(parsed)
 }
 
 #[cfg(test)]
@@ -153,6 +234,7 @@ mod tests {
 
     fn record(step: u64) -> StepRecord {
         StepRecord {
+            run_id: "run-1".into(),
             step,
             j: 1.5,
             unique_objects: 2,
@@ -198,9 +280,55 @@ mod tests {
         let (_, old) = RunLog::open(&path).unwrap();
         assert_eq!(old.iter().map(|r| r.step).collect::<Vec<_>>(), vec![0, 1, 2]);
         // Garbage in the middle is not silently skipped.
-        let text = std::fs::read_to_string(&path).unwrap().replacen("{\"step\":1", "garbage", 1);
+        let text = std::fs::read_to_string(&path).unwrap().replacen("{\"run_id\":\"run-1\",\"step\":1", "garbage", 1);
         std::fs::write(&path, text).unwrap();
         assert!(matches!(RunLog::open(&path), Err(RunLogError::Corrupt { line: 2, .. })));
         std::fs::remove_file(&path).ok();
+    }
+
+    fn steps_in(path: &Path) -> Vec<u64> {
+        RunLog::open(path).unwrap().1.iter().map(|r| r.step).collect()
+    }
+
+    #[test]
+    fn a_complete_last_record_without_its_newline_is_kept_and_the_log_goes_on() {
+        let path = std::env::temp_dir().join(format!("convcao-runlog-nl-{}.jsonl", std::process::id()));
+        let line = |s| serde_json::to_string(&record(s)).unwrap();
+        // The process died between the record and its newline.
+        std::fs::write(&path, format!("{}\n{}", line(0), line(1))).unwrap();
+        let (mut log, old) = RunLog::open(&path).unwrap();
+        assert_eq!(old, vec![record(0), record(1)]);
+        log.append(&record(2)).unwrap();
+        drop(log);
+        assert_eq!(steps_in(&path), vec![0, 1, 2], "and again after the next restart");
+        assert_eq!(std::fs::read_to_string(&path).unwrap().lines().count(), 3);
+        // A tail of zeros (a file system that lost the last write after a power cut) is a torn line too.
+        let mut f = OpenOptions::new().append(true).open(&path).unwrap();
+        f.write_all(&[0u8; 300]).unwrap();
+        drop(f);
+        let (mut log, old) = RunLog::open(&path).unwrap();
+        assert_eq!(old.len(), 3);
+        log.append(&record(3)).unwrap();
+        drop(log);
+        assert_eq!(steps_in(&path), vec![0, 1, 2, 3]);
+        // A torn line followed by its newline (the rest of the line was lost) is left out as well.
+        std::fs::write(&path, format!("{}\n{{\"step\": 1, \"j\"\n", line(0))).unwrap();
+        assert_eq!(steps_in(&path), vec![0]);
+        std::fs::remove_file(&path).ok();
+    }
+
+    #[test]
+    fn a_log_is_continued_only_by_its_own_run() {
+        let p = Path::new("run.jsonl");
+        let log = vec![record(0)];
+        assert_eq!(run_id_for(p, "run-1", &log, || unreachable!()).unwrap(), "run-1");
+        assert_eq!(run_id_for(p, "", &log, || unreachable!()).unwrap(), "run-1", "no id configured: the log's");
+        assert_eq!(run_id_for(p, "", &[], || "fresh".into()).unwrap(), "fresh");
+        assert_eq!(run_id_for(p, "run-2", &[], || unreachable!()).unwrap(), "run-2");
+        let e = run_id_for(p, "run-2", &log, || unreachable!()).unwrap_err();
+        assert!(matches!(e, RunLogError::OtherRun { .. }), "{e}");
+        assert!(e.to_string().contains("run-1") && e.to_string().contains("run-2"));
+        let old = StepRecord { run_id: String::new(), ..record(0) };
+        assert_eq!(run_id_for(p, "run-2", &[old], || unreachable!()).unwrap(), "run-2", "an old log without ids");
     }
 }

@@ -3,7 +3,7 @@
 
 use crate::counterfactual::ContributionConfig;
 use crate::lockstep::{Lockstep, Scored};
-use crate::runlog::{RunLog, RunLogError};
+use crate::runlog::{RunLog, RunLogError, RunLogSection, run_id_for};
 use convcao_proto::keys::{Keys, Role, RunName};
 use convcao_proto::messages::DetectionReport;
 use convcao_proto::process::{Inbox, forward_liveliness, forward_samples};
@@ -19,6 +19,9 @@ pub struct CoordinatorConfig {
     pub steps: u64,
     pub detections_timeout: Duration,
     pub log: PathBuf,
+    /// `[run] id`; empty: the id of the log continued, or a fresh one.
+    pub run_id: String,
+    pub log_sync: RunLogSection,
     pub contribution: ContributionConfig,
 }
 
@@ -43,8 +46,11 @@ pub async fn run(
     stop: impl std::future::Future<Output = ()>,
 ) -> Result<(), CoordinatorError> {
     let keys = Keys::new(&config.run);
-    let (mut log, old) = RunLog::open(&config.log)?;
-    let mut lockstep = Lockstep::new(keys.clone(), config.steps, config.contribution, &old);
+    let (log, old) = RunLog::open(&config.log)?;
+    let mut log = log.with_sync_every(config.log_sync.sync_every_steps);
+    let run_id = run_id_for(&config.log, &config.run_id, &old, || fresh_run_id(&config.run))?;
+    info!(run_id, "logging the run");
+    let mut lockstep = Lockstep::new(keys.clone(), config.steps, config.contribution, &old).with_run_id(run_id);
     if let Some(r) = old.last() {
         info!(step = r.step, path = %config.log.display(), "resuming after the last logged step");
     }
@@ -99,6 +105,12 @@ pub async fn run(
             return Ok(());
         }
     }
+}
+
+/// A run id for a coordinator started without one: the run's name, the time and the process.
+pub fn fresh_run_id(run: &RunName) -> String {
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    format!("{}-{secs}-{:x}", run.as_str(), std::process::id())
 }
 
 /// Logs a scored step, then publishes its Δ.

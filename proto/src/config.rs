@@ -19,11 +19,14 @@ pub struct RunSection {
     pub uavs: u32,
     /// Operational area 1, 2 or 3 (the paper's Fig. 3).
     pub area: u8,
+    /// Identifies this run in every record of its log, so that no other run continues it. Empty: `swarm run`
+    /// makes one (name, time, process); a coordinator started alone takes the id of the log it continues.
+    pub id: String,
 }
 
 impl Default for RunSection {
     fn default() -> Self {
-        Self { name: "swarm".into(), seed: 0, steps: 200, uavs: 4, area: 1 }
+        Self { name: "swarm".into(), seed: 0, steps: 200, uavs: 4, area: 1, id: String::new() }
     }
 }
 
@@ -129,6 +132,9 @@ impl Common {
             || !r.name.chars().all(|c| c.is_ascii_alphanumeric() || "_-".contains(c))
         {
             return Err(field_error("run.name", format!("{:?} must be 1-64 characters of A-Z a-z 0-9 _ -", r.name)));
+        }
+        if r.id.len() > 128 || !r.id.chars().all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c)) {
+            return Err(field_error("run.id", format!("{:?} must be up to 128 characters of A-Z a-z 0-9 _ - .", r.id)));
         }
         if !(1..=3).contains(&r.area) {
             return Err(field_error("run.area", format!("{} is not an operational area (1, 2 or 3)", r.area)));

@@ -7,6 +7,7 @@ use convcao_agent::AgentFile;
 use convcao_agent::detect::DetectorConfig;
 use convcao_agent::detect::localise::LocaliseConfig;
 use convcao_agent::{CaoParams, ConstraintConfig};
+use convcao_coordinator::runlog::RunLogSection;
 use convcao_coordinator::{ContributionConfig, CoordinatorFile};
 use convcao_proto::config::{self, Common, ConfigError, RunSection, TimeoutSection, ZenohSection, field_error};
 use convcao_proto::process::RunFile;
@@ -25,6 +26,7 @@ pub struct SwarmFile {
     pub camera: CameraSpec,
     pub sim: WorldSection,
     pub coordinator: ContributionConfig,
+    pub runlog: RunLogSection,
     pub algorithm: CaoParams,
     pub constraints: ConstraintConfig,
     pub detector: DetectorConfig,
@@ -56,7 +58,7 @@ impl SwarmFile {
 
     /// What the coordinator reads of the file.
     pub fn coordinator_view(&self) -> CoordinatorFile {
-        CoordinatorFile { common: self.common(), coordinator: self.coordinator }
+        CoordinatorFile { common: self.common(), coordinator: self.coordinator, runlog: self.runlog }
     }
 
     /// What every agent reads of the file.

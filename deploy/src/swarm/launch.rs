@@ -27,8 +27,11 @@ pub struct LaunchOptions {
 
 /// Runs the swarm to its last step; returns its summary (also written to `out/summary.json`).
 pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
-    let LaunchOptions { file, out, bins, progress } = opts;
+    let LaunchOptions { mut file, out, bins, progress } = opts;
     file.validate().context("invalid run file")?;
+    if file.run.id.is_empty() {
+        file.run.id = convcao_coordinator::service::fresh_run_id(&RunName::new(&file.run.name)?);
+    }
     if out.join("run.jsonl").exists() {
         bail!("{} already holds a run (run.jsonl): choose another --out, or remove it", out.display());
     }

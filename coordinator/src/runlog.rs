@@ -215,7 +215,7 @@ fn parse(path: &Path) -> Result<Parsed, RunLogError> {
         match serde_json::from_slice::<StepRecord>(line) {
             Ok(r) => {
                 parsed.records.push(r);
-                let newline = !(last && !ends_with_newline);
+                let newline = !last || ends_with_newline;
                 parsed.good_len += line.len() as u64 + u64::from(newline);
                 parsed.needs_newline = !newline;
             }

@@ -97,6 +97,41 @@ fn bench(c: &mut Criterion) {
         (r.detections, r.matches, r.unique_objects, r.inexact_groups)
     });
     c.bench_function("score_64x100", |b| b.iter(|| score(black_box(&views), &ScoreConfig::default()).unwrap()));
+    worst_case(c);
+}
+
+/// The most a step may cost: the coordinator's caps filled by members who pile their detections as densely
+/// as it accepts (`MAX_STEP_DETECTIONS` in reports of `MAX_REPORT_DETECTIONS`, `MAX_DETECTIONS_PER_CELL` of one
+/// class per 2.5 m cell, every report on the same few cells), scored with every Δ.
+fn worst_case(c: &mut Criterion) {
+    use convcao_coordinator::lockstep::{MAX_DETECTIONS_PER_CELL, MAX_REPORT_DETECTIONS, MAX_STEP_DETECTIONS};
+    let uavs = MAX_STEP_DETECTIONS / MAX_REPORT_DETECTIONS;
+    let cells = MAX_REPORT_DETECTIONS / MAX_DETECTIONS_PER_CELL;
+    let side = (cells as f64).sqrt().ceil() as usize;
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let pile = |rng: &mut ChaCha8Rng| -> Vec<Detection> {
+        (0..MAX_REPORT_DETECTIONS)
+            .map(|i| {
+                let cell = i / MAX_DETECTIONS_PER_CELL;
+                let (cx, cy) = ((cell % side) as f64 * 2.5, (cell / side) as f64 * 2.5);
+                Detection {
+                    class: ClassId::CAR,
+                    confidence: rng.random_range(0.3..1.0),
+                    point: Point3::new(cx + rng.random_range(0.0..2.49), cy + rng.random_range(0.0..2.49), 0.8),
+                }
+            })
+            .collect()
+    };
+    let now: Vec<Vec<Detection>> = (0..uavs).map(|_| pile(&mut rng)).collect();
+    let before: Vec<Vec<Detection>> = (0..uavs).map(|_| pile(&mut rng)).collect();
+    let poses = vec![MonitorPose::new(0.0, 0.0, 0.0); uavs];
+    let (now, before) = (steps(&poses, &now), steps(&poses, &before));
+    let mut group = c.benchmark_group("worst_case_step");
+    group.sample_size(10);
+    group.bench_function(format!("{uavs}x{MAX_REPORT_DETECTIONS}_on_one_spot"), |b| {
+        b.iter(|| contributions(black_box(&now), black_box(&before), &ContributionConfig::default()).unwrap())
+    });
+    group.finish();
 }
 
 criterion_group!(benches, bench);

@@ -25,7 +25,16 @@ use std::time::{Duration, Instant};
 use tracing::{info, warn};
 
 /// Reports accepted ahead of the step being collected: an agent is at most a step ahead of the coordinator.
-const AHEAD_STEPS: u64 = 1000;
+const AHEAD_STEPS: u64 = 1;
+/// Most detections one report may hold (a real frame has tens; the wire format allows more).
+pub const MAX_REPORT_DETECTIONS: usize = 128;
+/// Most detections of one class one report may put in one cell of the matching radius: a crowd at a bus stop
+/// has a handful. Matching costs the product of two UAVs' detections near each other, so this and the caps
+/// bound a step's scoring cost (`cargo bench -p convcao-coordinator --bench score -- worst_case`).
+pub const MAX_DETECTIONS_PER_CELL: usize = 16;
+/// Most detections stored for one step, all reports together: 64 UAVs of 64 (a 320 × 240 frame of this city holds
+/// 37 on average over the office parking lots of area #2, 79 at most).
+pub const MAX_STEP_DETECTIONS: usize = 4096;
 
 /// A scored step: what goes to the run log, and what goes to the agents.
 #[derive(Debug, Clone, PartialEq)]
@@ -141,12 +150,25 @@ impl Lockstep {
 
     /// A decoded report that came from UAV `uav`'s key (`key`, for the refusal's log line).
     pub fn report(&mut self, uav: UavId, report: DetectionReport, key: &str) {
+        // Only what a member sends for the open step or the next is stored, within per-step bounds.
+        let stored = self.reports.get(&report.step);
+        let stored_detections = stored.map_or(0, |r| r.values().map(|r| r.detections.len()).sum::<usize>());
         let reason = if report.uav != uav {
             "uav_mismatch"
+        } else if !self.membership.contains(&uav) {
+            "not_member"
         } else if report.step < self.next_step {
             "stale_step"
         } else if report.step - self.next_step > AHEAD_STEPS {
             "future_step"
+        } else if report.detections.len() > MAX_REPORT_DETECTIONS {
+            "too_many_detections"
+        } else if densest_cell(&report, self.contribution.score.match_radius_m) > MAX_DETECTIONS_PER_CELL {
+            "too_dense"
+        } else if stored.is_some_and(|r| r.contains_key(&uav)) {
+            "duplicate_report"
+        } else if stored_detections + report.detections.len() > MAX_STEP_DETECTIONS {
+            "step_full"
         } else {
             self.reports.entry(report.step).or_default().insert(uav, report);
             return;
@@ -258,6 +280,17 @@ impl Lockstep {
     }
 }
 
+/// The most detections of one class in one square cell of side `cell` metres.
+fn densest_cell(report: &DetectionReport, cell: f64) -> usize {
+    let mut counts: BTreeMap<(u16, i64, i64), usize> = BTreeMap::new();
+    for d in &report.detections {
+        // Coordinates were validated (finite, within MAX_COORDINATE_M), so the casts are exact enough.
+        let at = ((d.point.x / cell).floor() as i64, (d.point.y / cell).floor() as i64);
+        *counts.entry((d.class.0, at.0, at.1)).or_default() += 1;
+    }
+    counts.into_values().max().unwrap_or(0)
+}
+
 /// Algorithm 1 over one step's measurements `now` (sorted by UAV) and the previous step's: J(k), the unique
 /// objects, the detections, and `now` with every Δ_i(k) and own score filled in. The replay of a run log
 /// calls the same function.
@@ -283,7 +316,7 @@ mod tests {
     use super::*;
     use convcao_proto::keys::{Role, RunName};
     use convcao_proto::messages::Detection;
-    use convcao_proto::{ClassId, MonitorPose, Point3, encode};
+    use convcao_proto::{ClassId, MonitorPose, Point3, decode, encode};
 
     fn keys() -> Keys {
         Keys::new(&RunName::new("t").unwrap())
@@ -346,11 +379,34 @@ mod tests {
         l.on_report(&k.detections(UavId(0)), &report(0, u64::MAX, 0.0)); // far ahead, no overflow
         l.on_report("convcao/other/uav/0/detections", &report(0, 3, 0.0));
         l.on_report(&k.detections(UavId(0)), b"nonsense");
+        l.on_report(&k.detections(UavId(7)), &report(7, 3, 0.0)); // not a member
+        l.on_report(&k.detections(UavId(0)), &report(0, 5, 0.0)); // two steps ahead
+        l.on_report(&k.detections(UavId(1)), &report(1, 4, 0.0)); // the next step: kept
+        l.on_report(&k.detections(UavId(1)), &report(1, 4, 1.0)); // twice
+        let mut crowd = decode::<DetectionReport>(&report(0, 3, 0.0)).unwrap();
+        crowd.detections = (0..MAX_REPORT_DETECTIONS + 1)
+            .map(|i| Detection { point: Point3::new(i as f64 * 3.0, 0.0, 0.7), ..crowd.detections[0] })
+            .collect();
+        l.report(UavId(0), crowd.clone(), &k.detections(UavId(0)));
+        crowd.detections = vec![crowd.detections[0]; MAX_DETECTIONS_PER_CELL + 1]; // all on one spot
+        l.report(UavId(0), crowd.clone(), &k.detections(UavId(0)));
+        crowd.detections.pop();
+        l.report(UavId(0), crowd, &k.detections(UavId(0))); // as many as a crowd may be: kept
         let counts = &l.refusals_mut().counts;
-        for reason in ["uav_mismatch", "stale_step", "future_step", "foreign_key", "bad_magic"] {
+        for reason in [
+            "uav_mismatch",
+            "stale_step",
+            "foreign_key",
+            "bad_magic",
+            "not_member",
+            "duplicate_report",
+            "too_many_detections",
+            "too_dense",
+        ] {
             assert_eq!(counts.get(&format!("detections:{reason}")), Some(&1), "{reason}: {counts:?}");
         }
-        assert_eq!(l.waiting().len(), 2, "nothing refused counts as a report");
+        assert_eq!(counts.get("detections:future_step"), Some(&2), "{counts:?}");
+        assert_eq!(l.waiting(), BTreeSet::from([UavId(1)]), "of UAV 0's reports only the last crowd counted");
         // Step numbers at the end of the range are no overflow.
         let mut l = two_members(&[]);
         l.on_tick(&k.tick(), &tick(u64::MAX, &[0]), Instant::now()).unwrap();

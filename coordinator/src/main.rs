@@ -44,7 +44,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         contribution: file.coordinator,
     };
     runtime(1)?.block_on(async {
-        let session = open_session(&file.common.zenoh).await?;
+        let session = open_session(&file.common.zenoh, convcao_proto::security::Identity::Coordinator).await?;
         let result = service::run(&session, config, convcao_proto::net::shutdown_signal()).await;
         let _ = session.close().await;
         result.context("the coordinator stopped")

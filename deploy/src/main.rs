@@ -60,9 +60,13 @@ struct RunArgs {
     /// Seed of the world and of every agent's random choices
     #[arg(long)]
     seed: Option<u64>,
-    /// Router endpoint the launcher listens on and every process connects to, e.g. tcp/127.0.0.1:7447
+    /// Router endpoint the launcher listens on and every process connects to, e.g. tls/127.0.0.1:7447
     #[arg(long)]
     router: Option<String>,
+    /// No TLS and no access control: any program that reaches the router can fly the UAVs. For debugging only;
+    /// by default every link is mutual TLS with certificates the launcher makes for the run (DIR/certs)
+    #[arg(long)]
+    insecure: bool,
     /// Run directory (must not hold a run already)
     #[arg(long, default_value = "runs/latest")]
     out: PathBuf,
@@ -107,6 +111,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     if let Some(v) = args.router {
         file.zenoh.router = v;
     }
+    let issue_certs = secure(&mut file, args.insecure, &args.out)?;
     // Refused before any process starts, with the field named.
     file.validate().context("invalid run file")?;
     // The model path is relative to the directory the swarm was started from; the processes get it absolute.
@@ -119,7 +124,8 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     };
     let out = args.out.clone();
     let runtime = convcao_proto::process::runtime(2)?;
-    let summary = runtime.block_on(launch(LaunchOptions { file, out: args.out, bins, progress: !args.quiet }))?;
+    let options = LaunchOptions { file, out: args.out, bins, progress: !args.quiet, issue_certs };
+    let summary = runtime.block_on(launch(options))?;
     println!(
         "{} steps with {} UAVs on area #{}: J from {:.2} (first 5 steps) to {:.2} (last 50), {:.1} steps/s, \
          coordination overhead {:.2} ms (median)",
@@ -133,6 +139,35 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     );
     println!("results in {}: summary.json, run.jsonl, j.png, trajectories.png, views/", out.display());
     Ok(())
+}
+
+/// Secures the run unless `--insecure`: a `tls/` router, and the certificates in `out/certs` (made by the
+/// launcher, returned `true`) unless the file names its own. A `tcp/` router without `--insecure` is refused.
+fn secure(file: &mut SwarmFile, insecure: bool, out: &std::path::Path) -> anyhow::Result<bool> {
+    if insecure {
+        if let Some(rest) = file.zenoh.router.strip_prefix("tls/") {
+            file.zenoh.router = format!("tcp/{rest}");
+        }
+        file.zenoh.certs = None;
+        let router = &file.zenoh.router;
+        eprintln!(
+            "swarm: WARNING: --insecure: no TLS and no access control on {router}; any program that reaches it can \
+             fly the UAVs and end the run"
+        );
+        return Ok(false);
+    }
+    if !file.zenoh.secured() {
+        let router = &file.zenoh.router;
+        anyhow::bail!(
+            "the router {router} is not secured: use a tls/ endpoint (the launcher makes the certificates), or pass \
+             --insecure to run without TLS and access control"
+        );
+    }
+    if file.zenoh.certs.is_some() {
+        return Ok(false);
+    }
+    file.zenoh.certs = Some(std::path::absolute(out)?.join("certs"));
+    Ok(true)
 }
 
 fn replay(dir: &std::path::Path) -> anyhow::Result<()> {

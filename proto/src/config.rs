@@ -39,11 +39,22 @@ pub struct ZenohSection {
     pub lease_ms: u64,
     /// A Zenoh configuration file for anything else; `router` and `lease_ms` override it.
     pub config: Option<PathBuf>,
+    /// The swarm's certificates (`swarm certs`): `ca.pem` and each identity's `<name>.pem` and `<name>.key`.
+    /// Required to open a session to a `tls/` router, refused with any other: a run is either secured on every
+    /// link or explicitly not (`swarm run --insecure`).
+    pub certs: Option<PathBuf>,
 }
 
 impl Default for ZenohSection {
     fn default() -> Self {
-        Self { router: "tcp/127.0.0.1:7447".into(), lease_ms: 1000, config: None }
+        Self { router: "tls/127.0.0.1:7447".into(), lease_ms: 1000, config: None, certs: None }
+    }
+}
+
+impl ZenohSection {
+    /// The run's links are mutual TLS.
+    pub fn secured(&self) -> bool {
+        self.router.starts_with("tls/")
     }
 }
 
@@ -147,6 +158,14 @@ impl Common {
         }
         if !(100..=60_000).contains(&self.zenoh.lease_ms) {
             return Err(field_error("zenoh.lease_ms", format!("{} is outside 100..=60000", self.zenoh.lease_ms)));
+        }
+        // A tls/ router without certificates is refused where a session is opened (an in-process experiment
+        // has none); certificates with a plain router would be silently unused.
+        if !self.zenoh.secured() && self.zenoh.certs.is_some() {
+            return Err(field_error(
+                "zenoh.router",
+                format!("{:?} is not tls/ but certificates are given: the links would not use them", self.zenoh.router),
+            ));
         }
         if !self.zenoh.router.contains('/') {
             return Err(field_error(

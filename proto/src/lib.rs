@@ -32,3 +32,5 @@ pub mod config;
 pub mod net;
 #[cfg(feature = "process")]
 pub mod process;
+#[cfg(feature = "net")]
+pub mod security;

@@ -1,6 +1,7 @@
 //! Zenoh session configuration shared by every process (feature `net`): explicit endpoints, no multicast
 //! scouting, and link leases short enough that a killed process is noticed in about a second.
 
+use crate::security::{CertFiles, Identity};
 use std::path::PathBuf;
 use thiserror::Error;
 
@@ -44,11 +45,23 @@ pub struct NetConfig {
     pub lease_ms: u64,
     /// A Zenoh configuration file for everything else; the fields above override it.
     pub zenoh_config: Option<PathBuf>,
+    /// Mutual TLS with these files: the CA every peer's certificate must chain to, and this process's own.
+    pub tls: Option<CertFiles>,
+    /// The router's access-control list (`access_control` of a Zenoh configuration), see [`crate::security`].
+    pub acl: Option<serde_json::Value>,
 }
 
 impl Default for NetConfig {
     fn default() -> Self {
-        Self { mode: Mode::Peer, listen: Vec::new(), connect: Vec::new(), lease_ms: 1000, zenoh_config: None }
+        Self {
+            mode: Mode::Peer,
+            listen: Vec::new(),
+            connect: Vec::new(),
+            lease_ms: 1000,
+            zenoh_config: None,
+            tls: None,
+            acl: None,
+        }
     }
 }
 
@@ -62,6 +75,8 @@ pub enum NetError {
     BadLease(u64),
     #[error("zenoh configuration: {0}")]
     Zenoh(String),
+    #[error("certificate of this process: {0} (make the swarm's certificates with `swarm certs`)")]
+    Certs(String),
     #[error("{0}")]
     Open(String),
 }
@@ -82,22 +97,33 @@ impl NetConfig {
         Ok(())
     }
 
-    /// A process of the run: a client of the run's router (`[zenoh]` of the run's file).
+    /// A process of the run, presenting `identity`'s certificate when the run is secured: a client of the run's
+    /// router (`[zenoh]` of the run's file).
     #[cfg(feature = "config")]
-    pub fn client_of(z: &crate::config::ZenohSection) -> Self {
+    pub fn client_of(z: &crate::config::ZenohSection, identity: Identity) -> Self {
         Self {
             mode: Mode::Client,
             listen: Vec::new(),
             connect: vec![z.router.clone()],
             lease_ms: z.lease_ms,
             zenoh_config: z.config.clone(),
+            tls: z.certs.as_ref().map(|dir| CertFiles::in_dir(dir, identity)),
+            acl: None,
         }
     }
 
-    /// The run's router, listening where the clients connect.
+    /// The run's router, listening where the clients connect, with the launcher's certificate and, when the run
+    /// is secured, the access-control list of a run whose agents have ids below `max_agents`.
     #[cfg(feature = "config")]
-    pub fn router_of(z: &crate::config::ZenohSection) -> Self {
-        Self { mode: Mode::Router, listen: vec![z.router.clone()], connect: Vec::new(), ..Self::client_of(z) }
+    pub fn router_of(z: &crate::config::ZenohSection, keys: &crate::keys::Keys, max_agents: u32) -> Self {
+        let acl = z.certs.as_ref().map(|_| crate::security::access_control(keys, max_agents));
+        Self {
+            mode: Mode::Router,
+            listen: vec![z.router.clone()],
+            connect: Vec::new(),
+            acl,
+            ..Self::client_of(z, Identity::Launcher)
+        }
     }
 
     /// Opens a session.
@@ -108,6 +134,10 @@ impl NetConfig {
     /// The Zenoh configuration for this process.
     pub fn zenoh(&self) -> Result<zenoh::Config, NetError> {
         self.validate()?;
+        let tls_endpoint = self.listen.iter().chain(&self.connect).any(|e| e.starts_with("tls/"));
+        if tls_endpoint && self.tls.is_none() && self.zenoh_config.is_none() {
+            return Err(NetError::Certs("a tls/ endpoint needs the swarm's certificates ([zenoh] certs)".into()));
+        }
         let z = |e: zenoh::Error| NetError::Zenoh(e.to_string());
         let mut config = match &self.zenoh_config {
             Some(path) => zenoh::Config::from_file(path).map_err(z)?,
@@ -123,6 +153,25 @@ impl NetConfig {
         // Clients and peers keep trying to reach a restarted router or peer.
         config.insert_json5("connect/timeout_ms", "-1").map_err(z)?;
         config.insert_json5("connect/exit_on_failure", "false").map_err(z)?;
+        if let Some(tls) = &self.tls {
+            tls.check().map_err(NetError::Certs)?;
+            let path = |p: &PathBuf| p.display().to_string();
+            let (cert, key) = match self.mode {
+                Mode::Router => ("listen_certificate", "listen_private_key"),
+                Mode::Client | Mode::Peer => ("connect_certificate", "connect_private_key"),
+            };
+            // Both ends present a certificate: the router learns who each client is from its common name.
+            let section = serde_json::json!({
+                "root_ca_certificate": path(&tls.ca),
+                cert: path(&tls.cert),
+                key: path(&tls.key),
+                "enable_mtls": true,
+            });
+            config.insert_json5("transport/link/tls", &section.to_string()).map_err(z)?;
+        }
+        if let Some(acl) = &self.acl {
+            config.insert_json5("access_control", &acl.to_string()).map_err(z)?;
+        }
         Ok(config)
     }
 }

@@ -57,6 +57,9 @@ pub struct WorldConfig {
     pub world: WorldSection,
 }
 
+/// Most UAVs in the world, spawned and pending together (a run has at most 256).
+pub const MAX_UAVS: usize = 256;
+
 /// Commands and spawns beyond this are out of the world, metres.
 const WORLD_LIMIT_M: f64 = crate::city::HALF_EXTENT_M + 200.0;
 
@@ -151,6 +154,11 @@ impl Lockstep {
             self.refusals.refuse("spawn", key, "uav_mismatch");
         } else if req.start.is_some_and(|p| p.x.abs() > WORLD_LIMIT_M || p.y.abs() > WORLD_LIMIT_M) {
             self.refusals.refuse("spawn", key, "out_of_world");
+        } else if !self.world.uavs.contains_key(&uav)
+            && !self.pending_spawns.contains_key(&uav)
+            && self.world.uavs.len() + self.pending_spawns.len() >= MAX_UAVS
+        {
+            self.refusals.refuse("spawn", key, "spawn_limit");
         } else {
             self.pending_despawns.remove(&uav);
             self.pending_spawns.insert(uav, req);
@@ -171,9 +179,9 @@ impl Lockstep {
     /// A liveliness sample of an agent's token. An agent that comes or goes starts with a clean record.
     pub fn on_liveliness(&mut self, key: &str, up: bool) {
         self.membership.on_sample(key, up, &mut self.refusals);
-        if let Ok(uav) = self.keys.uav_of(key) {
-            self.missed.remove(&uav);
-            self.silent.remove(&uav);
+        if let Ok((convcao_proto::keys::Role::Agent, id)) = self.keys.parse_alive(key) {
+            self.missed.remove(&UavId(id));
+            self.silent.remove(&UavId(id));
         }
     }
 
@@ -290,5 +298,70 @@ impl Lockstep {
     pub fn advance(&mut self) -> u64 {
         self.world.advance();
         self.world.uavs.values().filter(|u| u.collided).count() as u64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use convcao_proto::encode;
+    use convcao_proto::keys::{Role, RunName};
+
+    fn sim() -> (Lockstep, Keys) {
+        let keys = Keys::new(&RunName::new("t").unwrap());
+        let config = WorldConfig { seed: 1, area: 0, camera: CameraSpec::default(), world: WorldSection::default() };
+        (Lockstep::new(config, keys.clone()), keys)
+    }
+
+    fn join(sim: &mut Lockstep, keys: &Keys, id: u32) {
+        let uav = UavId(id);
+        sim.on_liveliness(&keys.alive(Role::Agent, id), true);
+        sim.on_spawn(&keys.spawn(uav), &encode(&SpawnRequest { uav, slot: Some(0), start: None }));
+    }
+
+    fn command(sim: &mut Lockstep, keys: &Keys, id: u32) -> Option<UavId> {
+        let uav = UavId(id);
+        let target = sim.world.uavs[&uav].pose;
+        sim.on_command(&keys.command(uav), &encode(&PoseCommand { uav, step: sim.world.step, target }))
+    }
+
+    #[test]
+    fn spawns_stop_at_the_limit_and_a_known_uav_may_always_ask_again() {
+        let (mut sim, keys) = sim();
+        for id in 0..MAX_UAVS as u32 + 10 {
+            join(&mut sim, &keys, id);
+        }
+        sim.apply_boundary();
+        assert_eq!(sim.world.uavs.len(), MAX_UAVS);
+        assert_eq!(sim.refusals.counts.get("spawn:spawn_limit"), Some(&10));
+        join(&mut sim, &keys, 3); // an agent back after a restart
+        assert_eq!(sim.refusals.counts.get("spawn:spawn_limit"), Some(&10));
+    }
+
+    #[test]
+    fn a_silent_uav_leaves_the_lockstep_keeps_its_frames_and_comes_back() {
+        let (mut sim, keys) = sim();
+        sim.silent_after = 2;
+        join(&mut sim, &keys, 0);
+        join(&mut sim, &keys, 1);
+        sim.apply_boundary();
+        let quiet = BTreeSet::from([UavId(1)]);
+        for _ in 0..2 {
+            assert_eq!(sim.live(), vec![UavId(0), UavId(1)], "still waited for");
+            assert_eq!(command(&mut sim, &keys, 0), Some(UavId(0)));
+            sim.missed_commands(&quiet);
+            sim.advance();
+        }
+        assert_eq!(sim.live(), vec![UavId(0)], "out of the lockstep after two missed steps");
+        assert_eq!(sim.alive(), vec![UavId(0), UavId(1)], "but it still gets its frames");
+        assert_eq!(sim.silenced, 1);
+        assert_eq!(command(&mut sim, &keys, 1), Some(UavId(1)));
+        assert_eq!(sim.live(), vec![UavId(0), UavId(1)], "one command in time brings it back");
+        // An agent that restarts starts with a clean record.
+        sim.missed_commands(&quiet);
+        sim.on_liveliness(&keys.alive(Role::Agent, 1), false);
+        sim.on_liveliness(&keys.alive(Role::Agent, 1), true);
+        sim.missed_commands(&quiet);
+        assert_eq!(sim.live(), vec![UavId(0), UavId(1)]);
     }
 }

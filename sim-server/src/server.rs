@@ -183,6 +183,9 @@ pub async fn serve(
             let live = sim.live();
             publish_step(session, &keys, &sim, &sim.alive(), &live, config.publish_truth).await?;
             info!(steps = sim.world.step, "reached the last step");
+            // The last frames tell the agents the run is over; closing the session at once can drop them on
+            // their way (seen on TLS links), and an agent would then wait for a step that never comes.
+            tokio::time::sleep(Duration::from_millis(500)).await;
             return Ok(finish(&sim, summary));
         }
     }

@@ -8,7 +8,11 @@ use convcao_deploy::swarm::config::SwarmFile;
 use convcao_deploy::swarm::observer::{Observer, StepSeen};
 use convcao_deploy::swarm::process::{Binaries, Processes};
 use convcao_proto::keys::{Keys, RunName};
+use convcao_proto::security::Identity;
 use std::path::PathBuf;
+
+/// Agents a test run has certificates for.
+pub const TEST_AGENTS: u32 = 16;
 use std::time::{Duration, Instant};
 
 pub struct TestSwarm {
@@ -21,6 +25,8 @@ pub struct TestSwarm {
 
 impl TestSwarm {
     /// A fresh run directory, the run's file (defaults, then `tweak`), the router on a free port; no process yet.
+    /// Secured like `swarm run`: certificates for the launcher, the sim, the coordinator and agents 0..16, unless
+    /// `tweak` sets a `tcp/` router (only the scheme is taken from it).
     pub async fn new(name: &str, tweak: impl FnOnce(&mut SwarmFile)) -> Self {
         let dir = std::env::temp_dir().join(format!("convcao-e2e-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
@@ -28,12 +34,18 @@ impl TestSwarm {
         let mut file = SwarmFile::default();
         file.run.name = name.to_string();
         tweak(&mut file);
+        let scheme = if file.zenoh.router.starts_with("tcp/") { "tcp" } else { "tls" };
+        if scheme == "tls" && file.zenoh.certs.is_none() {
+            let certs = dir.join("certs");
+            convcao_deploy::certs::issue(&certs, name, &Identity::of_run(TEST_AGENTS), &[]).expect("certificates");
+            file.zenoh.certs = Some(certs);
+        }
         let keys = Keys::new(&RunName::new(name).unwrap());
         // A port is free when the system hands it out; another program may take it before the router binds,
         // so a failed bind is tried again on a new port.
         let mut tries = 0;
         let observer = loop {
-            file.zenoh.router = format!("tcp/127.0.0.1:{}", free_port());
+            file.zenoh.router = format!("{scheme}/127.0.0.1:{}", free_port());
             match Observer::open(&file.zenoh, &keys, true, false).await {
                 Ok(o) => break o,
                 Err(e) if tries < 5 => {

@@ -6,6 +6,7 @@ use convcao_proto::messages::{
     StepContributions, Tick,
 };
 use convcao_proto::net::NetConfig;
+use convcao_proto::security::Identity;
 use convcao_proto::{MonitorPose, Point3, UavId, encode};
 use convcao_tests::TestSwarm;
 use rand::{RngExt, SeedableRng};
@@ -57,7 +58,9 @@ fn garbage(rng: &mut ChaCha8Rng, round: u64, uav: UavId) -> Vec<Vec<u8>> {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn garbage_on_every_key_is_refused_and_counted() {
     let steps = 80;
+    // Insecure on purpose: every process's own checks, with nothing refused at the router first.
     let mut swarm = TestSwarm::new("garbage", |f| {
+        f.zenoh.router = "tcp/127.0.0.1:0".into();
         f.run.uavs = 4;
         f.run.steps = steps;
         f.run.seed = 2;
@@ -66,7 +69,7 @@ async fn garbage_on_every_key_is_refused_and_counted() {
     swarm.start(4);
     swarm.wait_for(Duration::from_secs(120), |s| s.step >= 2).await;
 
-    let attacker = NetConfig::client_of(&swarm.file.zenoh).open().await.unwrap();
+    let attacker = NetConfig::client_of(&swarm.file.zenoh, Identity::Agent(0)).open().await.unwrap();
     let keys = swarm.keys.clone();
     let flood = tokio::spawn(async move {
         let mut rng = ChaCha8Rng::seed_from_u64(7);

@@ -11,6 +11,7 @@ use anyhow::{Context, bail};
 use convcao_agent::detect::{Detector, OnnxDetector};
 use convcao_coordinator::runlog::{RunLog, StepRecord};
 use convcao_proto::keys::{Keys, RunName};
+use convcao_proto::security::Identity;
 use convcao_proto::{MonitorPose, UavId};
 use convcao_sim::city::City;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -23,11 +24,13 @@ pub struct LaunchOptions {
     pub out: PathBuf,
     pub bins: Binaries,
     pub progress: bool,
+    /// Make the run's certificates in `[zenoh] certs` first (a new CA for this run).
+    pub issue_certs: bool,
 }
 
 /// Runs the swarm to its last step; returns its summary (also written to `out/summary.json`).
 pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
-    let LaunchOptions { mut file, out, bins, progress } = opts;
+    let LaunchOptions { mut file, out, bins, progress, issue_certs } = opts;
     file.validate().context("invalid run file")?;
     if file.run.id.is_empty() {
         file.run.id = convcao_coordinator::service::fresh_run_id(&RunName::new(&file.run.name)?);
@@ -36,6 +39,11 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
         bail!("{} already holds a run (run.jsonl): choose another --out, or remove it", out.display());
     }
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    if let (true, Some(dir)) = (issue_certs, &file.zenoh.certs) {
+        // Certificates for the agents of the run; more agents need `swarm certs` for their ids.
+        let identities = Identity::of_run(file.run.uavs);
+        crate::certs::issue(dir, &file.run.name, &identities, &[]).context("cannot make the run's certificates")?;
+    }
     let config_path = out.join("swarm.toml");
     std::fs::write(&config_path, file.to_toml()).with_context(|| format!("cannot write {}", config_path.display()))?;
     let keys = Keys::new(&RunName::new(&file.run.name)?);

@@ -6,6 +6,7 @@ use convcao_proto::config::ZenohSection;
 use convcao_proto::keys::Keys;
 use convcao_proto::messages::{SensorFrame, StepContributions};
 use convcao_proto::net::NetConfig;
+use convcao_proto::security::MAX_AGENT_IDS;
 use convcao_proto::{UavId, decode};
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
@@ -31,7 +32,11 @@ pub struct Observer {
 impl Observer {
     /// Opens the router on `[zenoh] router` (`as_router`), or joins an existing one as a client.
     pub async fn open(z: &ZenohSection, keys: &Keys, as_router: bool, keep_frames: bool) -> anyhow::Result<Self> {
-        let net = if as_router { NetConfig::router_of(z) } else { NetConfig::client_of(z) };
+        let net = if as_router {
+            NetConfig::router_of(z, keys, MAX_AGENT_IDS)
+        } else {
+            NetConfig::client_of(z, convcao_proto::security::Identity::Launcher)
+        };
         let session = net.open().await.with_context(|| format!("cannot open the run's router on {}", z.router))?;
         // Progress only: when the launcher falls behind, a dropped step shows as a jump of the bar.
         let (tx, steps) = mpsc::channel(4096);

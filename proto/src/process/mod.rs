@@ -88,11 +88,16 @@ impl RunFileArgs {
 }
 
 /// Opens the Zenoh session of a run's process: a client of the run's router.
-pub async fn open_session(zenoh: &config::ZenohSection) -> anyhow::Result<zenoh::Session> {
-    NetConfig::client_of(zenoh)
-        .open()
-        .await
-        .with_context(|| format!("cannot open a Zenoh session to the router {}", zenoh.router))
+pub async fn open_session(
+    zenoh: &config::ZenohSection,
+    identity: crate::security::Identity,
+) -> anyhow::Result<zenoh::Session> {
+    if !zenoh.secured() {
+        tracing::warn!(router = %zenoh.router, "INSECURE: no TLS and no access control on this run's links");
+    }
+    NetConfig::client_of(zenoh, identity).open().await.with_context(|| {
+        format!("cannot open a Zenoh session to the router {} as {}", zenoh.router, identity.common_name())
+    })
 }
 
 /// Zenoh endpoints for a process outside a run's file (the stand-alone `sim-server serve`).
@@ -113,18 +118,27 @@ pub struct NetArgs {
     /// A Zenoh configuration file for anything else (the options above override it)
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
+    /// The swarm's certificates (`swarm certs`): mutual TLS as this process's identity, on tls/ endpoints
+    #[arg(long)]
+    pub certs: Option<PathBuf>,
 }
 
 impl NetArgs {
-    pub fn config(&self) -> anyhow::Result<NetConfig> {
+    /// The session of a process that presents `identity` when `--certs` is given.
+    pub fn config(&self, identity: crate::security::Identity) -> anyhow::Result<NetConfig> {
         let config = NetConfig {
             mode: Mode::parse(&self.mode)?,
             listen: self.listen.clone(),
             connect: self.connect.clone(),
             lease_ms: self.lease_ms,
             zenoh_config: self.zenoh_config.clone(),
+            tls: self.certs.as_ref().map(|dir| crate::security::CertFiles::in_dir(dir, identity)),
+            acl: None,
         };
         config.validate()?;
+        if config.tls.is_none() {
+            tracing::warn!("INSECURE: no --certs, so no TLS on this process's links");
+        }
         Ok(config)
     }
 }

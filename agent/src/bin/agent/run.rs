@@ -55,12 +55,38 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let keys = Keys::new(&RunName::new(&file.common.run.name)?);
     let delta_timeout = Duration::from_millis(file.common.timeouts.delta_ms);
     runtime(1)?.block_on(async {
-        let session = open_session(&file.common.zenoh).await?;
+        let session = open_session(&file.common.zenoh, convcao_proto::security::Identity::Agent(args.id)).await?;
         let shell = Shell { node, keys, delta_timeout, log };
         let result = shell.fly(&session).await;
         let _ = session.close().await;
         result
     })
+}
+
+/// A second agent with this id would fly the same UAV: refused while the id's liveliness token exists. A token
+/// left by an agent that just died goes with its link lease, so the check is repeated for a few seconds first.
+async fn refuse_duplicate(session: &zenoh::Session, token: &str) -> anyhow::Result<()> {
+    let deadline = Instant::now() + Duration::from_secs(4);
+    loop {
+        let replies = session
+            .liveliness()
+            .get(token)
+            .timeout(Duration::from_millis(500))
+            .await
+            .map_err(|e| anyhow::anyhow!("cannot query the liveliness of {token}: {e}"))?;
+        let mut taken = false;
+        while let Ok(reply) = replies.recv_async().await {
+            taken |= reply.result().is_ok();
+        }
+        if !taken {
+            return Ok(());
+        }
+        if Instant::now() >= deadline {
+            anyhow::bail!("another agent with this id is running in this run (its liveliness token {token} exists)");
+        }
+        warn!(token, "another agent holds this id's token; waiting for it to go");
+        tokio::time::sleep(Duration::from_millis(500)).await;
+    }
 }
 
 struct Shell {
@@ -78,6 +104,7 @@ impl Shell {
         let _frames = forward_samples(session, self.keys.frame(uav), &inbox.sender(), Event::Frame).await?;
         let _deltas =
             forward_samples(session, self.keys.contributions(), &inbox.sender(), Event::Contributions).await?;
+        refuse_duplicate(session, &self.keys.alive(Role::Agent, uav.0)).await?;
         let _token = session
             .liveliness()
             .declare_token(self.keys.alive(Role::Agent, uav.0))

@@ -73,7 +73,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         empty_timeout: Duration::from_millis(t.empty_ms),
         publish_truth: false,
     };
-    let net = convcao_proto::net::NetConfig::client_of(&file.common.zenoh);
+    if !file.common.zenoh.secured() {
+        tracing::warn!(router = %file.common.zenoh.router, "INSECURE: no TLS and no access control on this run's links");
+    }
+    let net = convcao_proto::net::NetConfig::client_of(&file.common.zenoh, convcao_proto::security::Identity::Sim);
     serve_and_report(config, net.zenoh()?, args.summary.as_ref())
 }
 
@@ -94,7 +97,7 @@ pub fn serve(args: &ServeArgs) -> anyhow::Result<()> {
         empty_timeout: Duration::from_millis(args.empty_timeout_ms),
         publish_truth: !args.no_truth,
     };
-    serve_and_report(config, args.net.config()?.zenoh()?, args.summary.as_ref())
+    serve_and_report(config, args.net.config(convcao_proto::security::Identity::Sim)?.zenoh()?, args.summary.as_ref())
 }
 
 /// Serves until the last step or a stop signal; prints the summary and writes it to `summary_path`.

@@ -10,3 +10,5 @@ command -v cargo >/dev/null || { echo "cargo not found: install Rust (https://ru
 bash deploy/scripts/setup-onnxruntime.sh >/dev/null
 cargo test --workspace --all-targets
 cargo test --workspace --doc
+# The swarm across four network namespaces with a partition and its heal (root only; skips elsewhere).
+bash deploy/netns-test.sh

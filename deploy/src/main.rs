@@ -26,6 +26,16 @@ enum Command {
     Run(RunArgs),
     /// Print the run's file with every default filled in (a starting point for --config).
     DefaultConfig,
+    /// Make a swarm's certificates for runs across hosts: a new CA (ca.pem, ca.key: keep the key on this host)
+    /// and a certificate and key per identity (launcher — also the router's server certificate —, sim,
+    /// coordinator, agent-0 … agent-N-1). Point `[zenoh] certs` of the run's file at a copy of the directory on
+    /// each host (an agent host needs ca.pem and its own agent-N.pem and agent-N.key only).
+    Certs(CertsArgs),
+    /// The run's Zenoh router alone, for a swarm spread over hosts: listens on `[zenoh] router` of the run's file
+    /// with the run's access-control list, prints each step, and ends after the last step (or Ctrl-C/SIGTERM;
+    /// an error after --idle-s without a step). Start the sim-server, the coordinator and the agents on their
+    /// hosts with the same file.
+    Router(RouterArgs),
     /// Recompute every step's J and Δ of a finished run from the detections in its log (DIR/run.jsonl, with
     /// the [coordinator] section of DIR/swarm.toml) and check them against the logged values, bit for bit.
     Replay {
@@ -78,6 +88,32 @@ struct RunArgs {
     quiet: bool,
 }
 
+#[derive(Args)]
+struct RouterArgs {
+    /// The run's TOML file
+    #[arg(long)]
+    config: PathBuf,
+    /// Fail when no step comes for this long once the run has started, seconds
+    #[arg(long, default_value_t = 120, value_parser = clap::value_parser!(u64).range(1..=86_400))]
+    idle_s: u64,
+}
+
+#[derive(Args)]
+struct CertsArgs {
+    /// Directory to create them in (must not hold a CA already)
+    #[arg(long)]
+    out: PathBuf,
+    /// Agents to make certificates for (ids 0..N)
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=256))]
+    agents: u32,
+    /// Address or DNS name the router listens on (repeatable), besides 127.0.0.1 and localhost
+    #[arg(long)]
+    router_host: Vec<String>,
+    /// The swarm's name, written into the CA's common name
+    #[arg(long, default_value = "swarm")]
+    name: String,
+}
+
 fn main() -> ExitCode {
     convcao_proto::process::main_with("swarm", "warn", || match Cli::parse().command {
         Command::Run(args) => run(args),
@@ -86,6 +122,18 @@ fn main() -> ExitCode {
             Ok(())
         }
         Command::Replay { dir } => replay(&dir),
+        Command::Router(args) => {
+            let file = SwarmFile::load(&args.config)?;
+            file.validate().context("invalid run file")?;
+            let idle = std::time::Duration::from_secs(args.idle_s);
+            convcao_proto::process::runtime(1)?.block_on(convcao_deploy::swarm::router::route(&file, idle))
+        }
+        Command::Certs(args) => {
+            let identities = convcao_proto::security::Identity::of_run(args.agents);
+            convcao_deploy::certs::issue(&args.out, &args.name, &identities, &args.router_host)?;
+            println!("{} certificates and their CA in {}", identities.len(), args.out.display());
+            Ok(())
+        }
         Command::EvalDetector(args) => eval_detector::run(&args),
         Command::Experiment(args) => convcao_deploy::experiment::command::run(&args),
     })

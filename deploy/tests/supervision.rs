@@ -20,7 +20,7 @@ fn free_port() -> u16 {
 fn launch(dir: &Path, name: &str, uavs: u32, extra: &str) -> Child {
     let file = dir.join("swarm.toml");
     let text = format!(
-        "[run]\nname = \"{name}\"\nuavs = {uavs}\nsteps = 100000\n\n[zenoh]\nrouter = \"tcp/127.0.0.1:{}\"\n\n{extra}",
+        "[run]\nname = \"{name}\"\nuavs = {uavs}\nsteps = 100000\n\n[zenoh]\nrouter = \"tls/127.0.0.1:{}\"\n\n{extra}",
         free_port()
     );
     std::fs::write(&file, text).unwrap();

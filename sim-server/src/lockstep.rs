@@ -32,11 +32,21 @@ pub struct WorldSection {
     pub frozen_traffic: bool,
     /// Steps of traffic simulated before step 0 (the queues and flows build up).
     pub warmup_steps: u32,
+    /// Shortest wall-clock time of one step, milliseconds (0: as fast as the swarm goes). A step is 2 s of
+    /// simulated flight; pacing it keeps a run in step with the real world (a bridge, a demonstration, a
+    /// partition test).
+    pub step_period_ms: u64,
 }
 
 impl WorldSection {
     /// The `[sim]` section's checks.
     pub fn validate(&self) -> Result<(), convcao_proto::config::ConfigError> {
+        if self.step_period_ms > 60_000 {
+            return Err(convcao_proto::config::field_error(
+                "sim.step_period_ms",
+                format!("{} is outside 0..=60000", self.step_period_ms),
+            ));
+        }
         if self.warmup_steps > 100_000 {
             return Err(convcao_proto::config::field_error(
                 "sim.warmup_steps",

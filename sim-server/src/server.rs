@@ -152,6 +152,7 @@ pub async fn serve(
             info!(step = sim.world.step, live = ?sim.alive(), "an agent is back: the run goes on");
         }
         let live = sim.live();
+        let paced = tokio::time::Instant::now() + Duration::from_millis(config.world.world.step_period_ms);
         publish_step(session, &keys, &sim, &sim.alive(), &live, config.publish_truth).await?;
         // Wait for every live UAV's command for this step, or the timeout.
         let deadline = tokio::time::Instant::now() + config.step_timeout;
@@ -175,6 +176,10 @@ pub async fn serve(
                     None => return Ok(finish(&sim, summary)),
                 },
             }
+        }
+        tokio::select! {
+            _ = &mut stop => return Ok(finish(&sim, summary)),
+            _ = tokio::time::sleep_until(paced) => {}
         }
         summary.collisions += sim.advance();
         summary.steps = sim.world.step;

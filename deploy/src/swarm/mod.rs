@@ -7,4 +7,5 @@ pub mod launch;
 pub mod observer;
 pub mod pictures;
 pub mod process;
+pub mod router;
 pub mod summary;

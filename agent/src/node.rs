@@ -156,6 +156,11 @@ impl<D: Detector> AgentNode<D> {
         self.uav
     }
 
+    /// Whether `step` is the run's last: after commanding it the agent is done.
+    pub fn is_last_step(&self, step: u64) -> bool {
+        step.saturating_add(1) >= self.steps
+    }
+
     /// The step whose frame was taken last, if any.
     pub fn last_step(&self) -> Option<u64> {
         self.last_step

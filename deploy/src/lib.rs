@@ -4,6 +4,7 @@
 //! detections; [`testbed`] runs Algorithms 1 and 2 unchanged in-process on a synthetic problem, so the maths
 //! is checked in seconds.
 
+pub mod bundle;
 pub mod certs;
 pub mod draw;
 pub mod eval_detector;

@@ -36,6 +36,10 @@ enum Command {
     /// an error after --idle-s without a step). Start the sim-server, the coordinator and the agents on their
     /// hosts with the same file.
     Router(RouterArgs),
+    /// Everything one agent host needs, in a new directory to copy to it: bin/agent, ONNX Runtime, the detector
+    /// model and card, the run's file with paths relative to the bundle, ca.pem and that agent's certificate and
+    /// key, and run.sh to start it (`DIR/run.sh` on the host).
+    Bundle(BundleArgs),
     /// Recompute every step's J and Δ of a finished run from the detections in its log (DIR/run.jsonl, with
     /// the [coordinator] section of DIR/swarm.toml) and check them against the logged values, bit for bit.
     Replay {
@@ -89,6 +93,25 @@ struct RunArgs {
 }
 
 #[derive(Args)]
+struct BundleArgs {
+    /// The agent's id
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..256))]
+    agent: u32,
+    /// The run's TOML file (secured: a tls/ router)
+    #[arg(long)]
+    config: PathBuf,
+    /// The swarm's certificates (`swarm certs`)
+    #[arg(long)]
+    certs: PathBuf,
+    /// The bundle's directory (must not exist)
+    #[arg(long)]
+    out: PathBuf,
+    /// Directory of the agent binary [default: beside this executable]
+    #[arg(long)]
+    bin_dir: Option<PathBuf>,
+}
+
+#[derive(Args)]
 struct RouterArgs {
     /// The run's TOML file
     #[arg(long)]
@@ -127,6 +150,22 @@ fn main() -> ExitCode {
             file.validate().context("invalid run file")?;
             let idle = std::time::Duration::from_secs(args.idle_s);
             convcao_proto::process::runtime(1)?.block_on(convcao_deploy::swarm::router::route(&file, idle))
+        }
+        Command::Bundle(args) => {
+            let bin_dir = match args.bin_dir {
+                Some(d) => d,
+                None => std::env::current_exe()?.parent().context("the executable has no directory")?.to_path_buf(),
+            };
+            let options = convcao_deploy::bundle::BundleOptions {
+                config: args.config,
+                certs: args.certs,
+                agent: args.agent,
+                out: args.out,
+                bin_dir,
+            };
+            let run = convcao_deploy::bundle::bundle(&options)?;
+            println!("agent {} bundled; on its host: {}", options.agent, run.display());
+            Ok(())
         }
         Command::Certs(args) => {
             let identities = convcao_proto::security::Identity::of_run(args.agents);

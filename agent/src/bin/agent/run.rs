@@ -190,6 +190,12 @@ impl Shell {
             let Some((command, line)) = self.node.decide() else { continue };
             publish(session, self.keys.command(uav), encode(&command)).await.map_err(z)?;
             self.write_log(StepLine { detect_ms, delta_latency_ms: latency_ms, ..line });
+            // Done with the last command: waiting for the final frame would leave an agent that missed it (a
+            // link lost at the end) running after the run.
+            if self.node.is_last_step(frame.step) {
+                info!(%uav, step = frame.step, "the run is over: its last step is commanded");
+                return Ok(());
+            }
         }
     }
 

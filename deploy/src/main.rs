@@ -36,6 +36,13 @@ enum Command {
     /// an error after --idle-s without a step). Start the sim-server, the coordinator and the agents on their
     /// hosts with the same file.
     Router(RouterArgs),
+    /// Print the run's router configuration for `zenohd -c FILE` (the same endpoint, the launcher's TLS files and
+    /// the access-control list `swarm router` uses), to run Eclipse Zenoh's own router instead
+    ZenohdConfig {
+        /// The run's TOML file
+        #[arg(long)]
+        config: PathBuf,
+    },
     /// Everything one agent host needs, in a new directory to copy to it: bin/agent, ONNX Runtime, the detector
     /// model and card, the run's file with paths relative to the bundle, ca.pem and that agent's certificate and
     /// key, and run.sh to start it (`DIR/run.sh` on the host).
@@ -145,6 +152,12 @@ fn main() -> ExitCode {
             Ok(())
         }
         Command::Replay { dir } => replay(&dir),
+        Command::ZenohdConfig { config } => {
+            let file = SwarmFile::load(&config)?;
+            file.validate().context("invalid run file")?;
+            println!("{}", convcao_deploy::swarm::router::zenohd_config(&file)?);
+            Ok(())
+        }
         Command::Router(args) => {
             let file = SwarmFile::load(&args.config)?;
             file.validate().context("invalid run file")?;

@@ -1,12 +1,21 @@
 //! `swarm router`: the run's Zenoh router on its own, for a swarm whose processes run on several hosts. It
 //! listens on `[zenoh] router` with the run's access-control list (when the run is secured), prints the
-//! coordinator's steps as they pass, and ends after the run's last step or on Ctrl-C / SIGTERM.
+//! coordinator's steps as they pass, and ends after the run's last step or on Ctrl-C / SIGTERM. The same router
+//! configuration can be written out for `zenohd` ([`zenohd_config`]).
 
 use crate::swarm::config::SwarmFile;
 use crate::swarm::observer::Observer;
 use anyhow::Context;
 use convcao_proto::keys::{Keys, RunName};
 use std::time::{Duration, Instant};
+
+/// The Zenoh configuration of the run's router, for `zenohd -c FILE` instead of `swarm router`: the same
+/// endpoint, TLS files (the `launcher` identity's) and access-control list.
+pub fn zenohd_config(file: &SwarmFile) -> anyhow::Result<String> {
+    let keys = Keys::new(&RunName::new(&file.run.name)?);
+    let net = convcao_proto::net::NetConfig::router_of(&file.zenoh, &keys, convcao_proto::security::MAX_AGENT_IDS);
+    Ok(net.zenoh()?.to_string())
+}
 
 /// Routes the run described by `file` until its last step, or `idle` without any step after the first.
 pub async fn route(file: &SwarmFile, idle: Duration) -> anyhow::Result<()> {
@@ -42,4 +51,25 @@ pub async fn route(file: &SwarmFile, idle: Duration) -> anyhow::Result<()> {
     tokio::time::sleep(Duration::from_millis(500)).await;
     let _ = observer.session.close().await;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_zenohd_configuration_reads_back_with_its_list() {
+        let dir = std::env::temp_dir().join(format!("convcao-zenohd-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        crate::certs::issue(&dir, "z", &convcao_proto::security::Identity::of_run(2), &[]).unwrap();
+        let mut file = SwarmFile::default();
+        file.zenoh.certs = Some(dir.clone());
+        let text = zenohd_config(&file).unwrap();
+        let back = zenoh::Config::from_json5(&text).expect("zenohd reads it");
+        let acl = back.get_json("access_control/default_permission").unwrap();
+        assert_eq!(acl, "\"deny\"");
+        assert!(back.get_json("transport/link/tls/enable_mtls").unwrap().contains("true"));
+        assert!(text.contains("launcher.pem") && text.contains(&file.zenoh.router), "{text}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

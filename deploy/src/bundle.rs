@@ -56,7 +56,7 @@ pub fn bundle(opts: &BundleOptions) -> anyhow::Result<PathBuf> {
     copy(&certs.ca, "certs/ca.pem")?;
     copy(&certs.cert, &format!("certs/{name}.pem"))?;
     copy(&certs.key, &format!("certs/{name}.key"))?;
-    restrict(&out.join(format!("certs/{name}.key")))?;
+    set_mode(&out.join(format!("certs/{name}.key")), 0o600)?;
     // Paths relative to the bundle: run.sh starts the agent from there.
     file.zenoh.certs = Some(PathBuf::from("certs"));
     file.detector.model = PathBuf::from(&model);
@@ -72,19 +72,14 @@ pub fn bundle(opts: &BundleOptions) -> anyhow::Result<PathBuf> {
             file.run.name
         ),
     )?;
-    executable(&run)?;
-    executable(&out.join("bin/agent"))?;
+    set_mode(&run, 0o755)?;
+    set_mode(&out.join("bin/agent"), 0o755)?;
     Ok(run)
 }
 
-fn restrict(path: &Path) -> anyhow::Result<()> {
+/// The key readable by its owner only (0o600); the scripts and the binary executable (0o755).
+fn set_mode(path: &Path, mode: u32) -> anyhow::Result<()> {
     use std::os::unix::fs::PermissionsExt;
-    std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o600))?;
-    Ok(())
-}
-
-fn executable(path: &Path) -> anyhow::Result<()> {
-    use std::os::unix::fs::PermissionsExt;
-    std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o755))?;
-    Ok(())
+    std::fs::set_permissions(path, std::fs::Permissions::from_mode(mode))
+        .with_context(|| format!("cannot set the mode of {}", path.display()))
 }

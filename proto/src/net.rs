@@ -138,6 +138,10 @@ impl NetConfig {
         if tls_endpoint && self.tls.is_none() && self.zenoh_config.is_none() {
             return Err(NetError::Certs("a tls/ endpoint needs the swarm's certificates ([zenoh] certs)".into()));
         }
+        if self.tls.is_none() && self.zenoh_config.is_none() {
+            let endpoints: Vec<&String> = self.listen.iter().chain(&self.connect).collect();
+            tracing::warn!(?endpoints, "INSECURE: no TLS and no access control on this process's links");
+        }
         let z = |e: zenoh::Error| NetError::Zenoh(e.to_string());
         let mut config = match &self.zenoh_config {
             Some(path) => zenoh::Config::from_file(path).map_err(z)?,

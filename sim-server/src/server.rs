@@ -54,8 +54,6 @@ pub enum ServeError {
          rather than count steps nobody flew"
     )]
     Empty { step: u64, waited_s: f64 },
-    #[error("{0}")]
-    Zenoh(String),
 }
 
 enum Event {

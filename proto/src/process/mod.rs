@@ -92,9 +92,6 @@ pub async fn open_session(
     zenoh: &config::ZenohSection,
     identity: crate::security::Identity,
 ) -> anyhow::Result<zenoh::Session> {
-    if !zenoh.secured() {
-        tracing::warn!(router = %zenoh.router, "INSECURE: no TLS and no access control on this run's links");
-    }
     NetConfig::client_of(zenoh, identity).open().await.with_context(|| {
         format!("cannot open a Zenoh session to the router {} as {}", zenoh.router, identity.common_name())
     })
@@ -136,9 +133,6 @@ impl NetArgs {
             acl: None,
         };
         config.validate()?;
-        if config.tls.is_none() {
-            tracing::warn!("INSECURE: no --certs, so no TLS on this process's links");
-        }
         Ok(config)
     }
 }

@@ -73,9 +73,6 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         empty_timeout: Duration::from_millis(t.empty_ms),
         publish_truth: false,
     };
-    if !file.common.zenoh.secured() {
-        tracing::warn!(router = %file.common.zenoh.router, "INSECURE: no TLS and no access control on this run's links");
-    }
     let net = convcao_proto::net::NetConfig::client_of(&file.common.zenoh, convcao_proto::security::Identity::Sim);
     serve_and_report(config, net.zenoh()?, args.summary.as_ref())
 }

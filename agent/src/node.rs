@@ -13,6 +13,7 @@
 //! Every input is untrusted: a frame for another UAV or a repeated step is refused and counted; a failed
 //! inference costs the step's detections, not the agent.
 
+use crate::cao::signal::{SwarmSignal, footprint_ahead};
 use crate::config::AgentFile;
 use crate::detect::Detector;
 use crate::detect::localise::{LocaliseConfig, localise};
@@ -61,6 +62,10 @@ struct Open {
     detections: usize,
     /// Δ(k) arrived, with Δ_i(k) (`None` when the coordinator had none for this UAV yet).
     delta: Option<Option<f64>>,
+    /// Where the camera's optical axis meets the ground, metres ahead of the UAV.
+    footprint_ahead_m: f64,
+    /// What Δ(k)'s message said about the swarm.
+    signal: Option<SwarmSignal>,
 }
 
 /// How the node turns Δ into its next pose: Algorithm 2, or one of the baselines it is compared with.
@@ -207,6 +212,9 @@ impl<D: Detector> AgentNode<D> {
             altitude: frame.camera.position.z,
             detections: detections.len(),
             delta: None,
+            // The frame's pitch is negative below the horizon.
+            footprint_ahead_m: footprint_ahead(frame.camera.position.z, -frame.camera.pitch),
+            signal: None,
         });
         FrameOutcome::Report(DetectionReport {
             uav: self.uav,
@@ -224,6 +232,7 @@ impl<D: Detector> AgentNode<D> {
         let Some(mine) = c.contributions.iter().find(|c| c.uav == self.uav) else { return false };
         self.surroundings.others = c.contributions.iter().filter(|o| o.uav != self.uav).map(|o| o.pose).collect();
         open.delta = Some(mine.delta);
+        open.signal = SwarmSignal::from_message(self.uav, c, open.footprint_ahead_m);
         true
     }
 
@@ -239,6 +248,7 @@ impl<D: Detector> AgentNode<D> {
         let (target, held, delta) = match open.delta {
             Some(delta) => {
                 self.cao.observe(open.pose, delta);
+                self.cao.observe_swarm(open.signal);
                 let constraints = self.surroundings.at(open.altitude);
                 let decision = match self.steering {
                     Steering::Estimator => self.cao.decide(open.pose, &constraints),
@@ -379,8 +389,8 @@ mod tests {
             step,
             score: 1.0,
             contributions: vec![
-                Contribution { uav: UavId(0), pose: pose(-20.0), delta: Some(0.1) },
-                Contribution { uav: UavId(1), pose: pose(0.0), delta: d },
+                Contribution { uav: UavId(0), pose: pose(-20.0), delta: Some(0.1), marginal: 1.0 },
+                Contribution { uav: UavId(1), pose: pose(0.0), delta: d, marginal: 0.5 },
             ],
         }
     }

@@ -128,6 +128,9 @@ pub struct UavContribution {
     pub step_norm: Option<f64>,
     /// Δ_i(k), when UAV i has a previous step.
     pub delta: Option<f64>,
+    /// m_i(k) = J(k) − J_−i(k): what the swarm would lose without UAV i's detections of step k. Agents use it
+    /// to tell a UAV that contributes nothing (another UAV sees all it sees, better) from one that does.
+    pub marginal: f64,
 }
 
 /// J(k) and every Δ_i(k).
@@ -163,11 +166,10 @@ pub fn contributions(
         let prev = before.get(&now.uav);
         let loss = scene.replacement_loss(now.uav, prev.map_or(&[][..], |p| p.detections))?;
         let step_norm = prev.map(|p| config.delta.step_norm(&p.pose, &now.pose));
+        let marginal = scene.replacement_loss(now.uav, &[])?;
         let difference = match (&previous_scene, prev) {
             // m_i(k) − m_i(k−1); m_i = the loss of leaving i out.
-            (Some(earlier), Some(_)) => {
-                scene.replacement_loss(now.uav, &[])? - earlier.replacement_loss(now.uav, &[])?
-            }
+            (Some(earlier), Some(_)) => marginal - earlier.replacement_loss(now.uav, &[])?,
             _ => loss,
         };
         out.push(UavContribution {
@@ -175,6 +177,7 @@ pub fn contributions(
             counterfactual_j: j - loss,
             step_norm,
             delta: step_norm.map(|norm| config.delta.delta(difference, norm)),
+            marginal,
         });
     }
     out.sort_by_key(|c| c.uav);

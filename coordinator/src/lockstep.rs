@@ -238,6 +238,7 @@ impl Lockstep {
                 detections: r.detections.len(),
                 delta: None,
                 own_score: 0.0,
+                marginal: 0.0,
                 found: r.detections,
             })
             .collect();
@@ -271,7 +272,7 @@ impl Lockstep {
             contributions: record
                 .uavs
                 .iter()
-                .map(|u| Contribution { uav: u.uav, pose: u.pose, delta: u.delta })
+                .map(|u| Contribution { uav: u.uav, pose: u.pose, delta: u.delta, marginal: u.marginal })
                 .collect(),
         };
         self.members = members;
@@ -306,6 +307,7 @@ pub fn score_uavs(
     for (u, c) in now.iter_mut().zip(&scored.contributions) {
         debug_assert_eq!(u.uav, c.uav);
         u.delta = c.delta;
+        u.marginal = c.marginal;
         u.own_score = report.own_scores.iter().find(|(id, _)| *id == u.uav).map_or(0.0, |(_, s)| *s);
     }
     Ok((report.j, report.unique_objects, report.detections, now))

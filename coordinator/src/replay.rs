@@ -80,6 +80,7 @@ mod tests {
             detections: points.len(),
             delta: None,
             own_score: 0.0,
+            marginal: 0.0,
             found: points
                 .iter()
                 .map(|&(px, c)| Detection { class: ClassId::CAR, confidence: c, point: Point3::new(px, 0.0, 0.0) })

@@ -22,6 +22,9 @@ pub struct UavRecord {
     pub delta: Option<f64>,
     /// s_i(k): the UAV's own score (its best detection per object it sees).
     pub own_score: f64,
+    /// m_i(k) = J(k) − J_−i(k) (0 in logs written before it was recorded).
+    #[serde(default)]
+    pub marginal: f64,
     /// y_i(k): the detections themselves, each as `[class, confidence, x, y, z]` (empty in logs written before
     /// they were recorded).
     #[serde(default, with = "compact")]
@@ -249,6 +252,7 @@ mod tests {
                 detections: 3,
                 delta: None,
                 own_score: 1.5,
+                marginal: 1.5,
                 found: vec![Detection {
                     class: ClassId::TRUCK,
                     confidence: 0.7312,

@@ -30,6 +30,10 @@ struct Cli {
     /// Also write the mean J(k)/optimum curves to this CSV file.
     #[arg(long)]
     csv: Option<std::path::PathBuf>,
+    /// Print only one JSON object keyed by policy name, each with the mean, min and max fraction of the
+    /// optimum over the seeds (the shipped default under `"default"`).
+    #[arg(long)]
+    json: bool,
     /// Worker threads (the result does not depend on it).
     #[arg(long, default_value_t = std::thread::available_parallelism().map_or(1, |n| n.get()))]
     threads: usize,
@@ -51,7 +55,12 @@ fn main() -> ExitCode {
     let seeds: Vec<u64> = cli.seeds.collect();
     eprintln!("test bed: {} UAVs, {} steps, {} seeds…", config.uavs, config.steps, seeds.len());
     let c = compare(config, &seeds, &standard_policies(config.steps), cli.threads);
+    if cli.json {
+        println!("{}", c.summary_json());
+        return ExitCode::SUCCESS;
+    }
     println!("fraction of the reference optimum (mean J of the last 50 steps / optimum):\n{}", c.table());
+    println!("seeds short of the optimum, by band:\n{}", c.bands());
     println!("mean J(k) / optimum:\n{}", c.curve_table(cli.every));
     if let Some(path) = cli.csv {
         if let Err(e) = std::fs::write(&path, c.curves_csv()) {

@@ -1,8 +1,9 @@
 //! The convergence test bed on seeds 0–19: Algorithms 1 + 2 must reach a large fraction of the reference
-//! optimum, and the baselines must not.
+//! optimum, the shipped default (relocation of UAVs that add nothing) nearly all of it on every seed, and the
+//! baselines must not.
 
 use convcao_agent::CaoParams;
-use convcao_coordinator::DeltaMode;
+use convcao_coordinator::{ContributionConfig, DeltaMode};
 use convcao_deploy::testbed::{Policy, TestbedConfig, World, compare, run, standard_policies};
 
 #[test]
@@ -15,6 +16,10 @@ fn algorithm_two_reaches_most_of_the_optimum_and_baselines_do_not() {
     let mean = |name: &str| c.mean(c.policies.iter().position(|p| p == name).unwrap());
     let best = mean("paper").max(mean("undivided"));
     assert!(best >= 0.70, "best paper-faithful variant reached {best:.3} of the optimum, want ≥ 0.70");
+    let default = c.policies.iter().position(|p| p == "default").unwrap();
+    assert!(c.mean(default) >= 0.95, "the default reached {:.3} of the optimum, want ≥ 0.95", c.mean(default));
+    assert!(c.min(default) >= 0.9, "the default's worst seed reached {:.3}: a hot spot went unseen", c.min(default));
+    assert!(c.mean(default) > mean("marginal") + 0.1, "relocation is what lifts it from {:.3}", mean("marginal"));
     for baseline in ["stay", "random"] {
         assert!(mean(baseline) <= 0.35, "{baseline} reached {:.3} of the optimum, want ≤ 0.35", mean(baseline));
     }
@@ -27,11 +32,16 @@ fn algorithm_two_reaches_most_of_the_optimum_and_baselines_do_not() {
 #[test]
 fn same_seed_same_run_and_thread_count_does_not_matter() {
     let world = World::generate(TestbedConfig { steps: 60, ..Default::default() }, 3);
-    let policy = Policy::ConvCao { params: CaoParams::paper(), delta: DeltaMode::PAPER };
-    let (a, b) = (run(&world, policy), run(&world, policy));
-    assert_eq!(a, b);
-    let other = World::generate(TestbedConfig { steps: 60, ..Default::default() }, 4);
-    assert_ne!(run(&other, policy).j, a.j);
+    let paper = ContributionConfig { delta: DeltaMode::PAPER, ..ContributionConfig::paper() };
+    for policy in [
+        Policy::ConvCao { params: CaoParams::paper(), contribution: paper },
+        Policy::ConvCao { params: CaoParams::default(), contribution: ContributionConfig::default() },
+    ] {
+        let (a, b) = (run(&world, policy), run(&world, policy));
+        assert_eq!(a, b);
+        let other = World::generate(TestbedConfig { steps: 60, ..Default::default() }, 4);
+        assert_ne!(run(&other, policy).j, a.j);
+    }
     let config = TestbedConfig { steps: 40, ..Default::default() };
     let policies = &standard_policies(40)[2..3];
     assert_eq!(compare(config, &[5, 6, 7], policies, 1), compare(config, &[5, 6, 7], policies, 3));

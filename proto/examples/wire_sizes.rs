@@ -12,7 +12,7 @@ fn main() {
     let contributions = StepContributions {
         step: 123,
         score: 80.5,
-        contributions: uavs.iter().map(|&uav| Contribution { uav, pose, delta: Some(0.25) }).collect(),
+        contributions: uavs.iter().map(|&uav| Contribution { uav, pose, delta: Some(0.25), marginal: 1.5 }).collect(),
     };
     let command = PoseCommand { uav: UavId(1), step: 123, target: pose };
     for (what, n) in [

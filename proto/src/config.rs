@@ -130,9 +130,58 @@ pub fn load<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
     parse(&text).map_err(|reason| ConfigError::Parse { path: path.to_path_buf(), reason })
 }
 
-/// Parses TOML text; the error carries toml's message, which names the key and the line.
+/// Parses TOML text; the error carries toml's message, which names the key and the line. A file that sets
+/// `[algorithm] preset` is read with that preset's values under its own (see [`PRESETS`]).
 pub fn parse<T: DeserializeOwned>(text: &str) -> Result<T, String> {
-    toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())
+    let error = |e: toml::de::Error| e.to_string().trim_end().to_string();
+    let mut table: toml::Table = toml::from_str(text).map_err(error)?;
+    let preset = table.get_mut("algorithm").and_then(|a| a.as_table_mut()).and_then(|a| a.remove("preset"));
+    let Some(preset) = preset else { return toml::from_str(text).map_err(error) };
+    let name = preset.as_str().ok_or_else(|| format!("algorithm.preset: {preset} is not a preset name"))?;
+    let (_, base) = PRESETS.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+        let known: Vec<&str> = PRESETS.iter().map(|(n, _)| *n).collect();
+        format!("algorithm.preset: {name:?} is not one of {}", known.join(", "))
+    })?;
+    let mut merged: toml::Table = toml::from_str(base).expect("the presets are valid TOML");
+    merge(&mut merged, table);
+    merged.try_into().map_err(error)
+}
+
+/// The named presets of `[algorithm] preset`: TOML read under the file's own values, which override them key
+/// by key. `"paper"` is the paper's method, Algorithm 1 and 2 both (`CaoParams::paper` and
+/// `ContributionConfig::paper`; a test of the launcher's file checks that the two agree with this text).
+pub const PRESETS: &[(&str, &str)] = &[
+    ("default", ""),
+    (
+        "paper",
+        r#"
+[algorithm]
+window = 30
+step_m = 3.5
+relocation = { enabled = false }
+
+[coordinator]
+delta = { mode = "norm_divided", yaw_weight_m_per_rad = 20.0, epsilon = 0.05 }
+counterfactual = "previous_detections"
+"#,
+    ),
+];
+
+/// Lays `over` onto `base`: tables merge key by key, anything else replaces. A table that names its variant
+/// (`kind` or `mode`, the tagged choices such as `alpha` or `delta`) replaces the preset's whole.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o))
+                if !o.contains_key("kind") && !o.contains_key("mode") =>
+            {
+                merge(b, o)
+            }
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
 }
 
 impl Common {
@@ -222,6 +271,10 @@ mod tests {
         assert!(e.contains("uavz"), "{e}");
         let e = parse::<Common>("[run]\nsteps = \"many\"\n").unwrap_err();
         assert!(e.contains("steps"), "{e}");
+        let e = parse::<Common>("[algorithm]\npreset = \"papr\"\n").unwrap_err();
+        assert!(e.starts_with("algorithm.preset") && e.contains("paper"), "{e}");
+        let e = parse::<Common>("[algorithm]\npreset = 3\n").unwrap_err();
+        assert!(e.starts_with("algorithm.preset"), "{e}");
         let c: Common = parse("[run]\narea = 4\n").unwrap();
         assert!(c.validate().unwrap_err().to_string().starts_with("run.area"));
         let c: Common = parse("[timeouts]\ndelta_ms = 100\n").unwrap();

@@ -34,8 +34,8 @@ fn contributions() -> StepContributions {
         step: 9,
         score: 12.5,
         contributions: vec![
-            Contribution { uav: UavId(0), pose: MonitorPose::new(0.0, 0.0, 0.0), delta: Some(0.25) },
-            Contribution { uav: UavId(1), pose: MonitorPose::new(3.0, 1.0, 2.0), delta: None },
+            Contribution { uav: UavId(0), pose: MonitorPose::new(0.0, 0.0, 0.0), delta: Some(0.25), marginal: 2.5 },
+            Contribution { uav: UavId(1), pose: MonitorPose::new(3.0, 1.0, 2.0), delta: None, marginal: 0.0 },
         ],
     }
 }

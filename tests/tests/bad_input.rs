@@ -25,7 +25,7 @@ fn garbage(rng: &mut ChaCha8Rng, round: u64, uav: UavId) -> Vec<Vec<u8>> {
         encode(&StepContributions {
             step: round,
             score: 1.0,
-            contributions: vec![Contribution { uav, pose: nan, delta: Some(f64::INFINITY) }],
+            contributions: vec![Contribution { uav, pose: nan, delta: Some(f64::INFINITY), marginal: f64::NAN }],
         }),
         encode(&Tick { step: round, sim_time_s: f64::NAN, live: vec![uav] }),
         encode(&SensorFrame {

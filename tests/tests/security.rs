@@ -128,6 +128,7 @@ async fn an_outsider_cannot_connect_or_act_beyond_its_certificate() {
                             uav: two,
                             pose: MonitorPose::new(0.0, 0.0, 0.0),
                             delta: Some(1e6),
+                            marginal: 1e6,
                         }],
                     }),
                 ),

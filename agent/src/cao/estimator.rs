@@ -7,6 +7,10 @@
 //! Ridge λ > 0 (the constant term is not penalised) keeps the fit defined while the window has fewer samples
 //! than φ has terms, and tame where the samples lie along a path; it is solved by Cholesky. λ = 0 gives the
 //! minimum-norm least-squares solution by SVD, as the authors' code does.
+//!
+//! [`Estimator::fit_weighted`] weighs sample ℓ by w_ℓ (the recency weights γ^(k−ℓ) of
+//! `CaoParams::forgetting`): Σ w_ℓ (θᵀφ(x_i(ℓ)) − J_i(ℓ))², so that samples taken before the traffic moved
+//! on count less.
 
 use super::basis::Basis;
 use convcao_proto::MonitorPose;
@@ -23,20 +27,32 @@ pub struct Estimator {
 impl Estimator {
     /// Fits θ to `samples` (pose, J_i). An empty window gives the zero estimator.
     pub fn fit(basis: Basis, samples: &[(MonitorPose, f64)], ridge: f64) -> Self {
+        Self::fit_weighted(basis, samples, None, ridge)
+    }
+
+    /// [`Estimator::fit`] with sample `ℓ` weighted by `weights[ℓ]` (positive; all 1 when `None`).
+    pub fn fit_weighted(basis: Basis, samples: &[(MonitorPose, f64)], weights: Option<&[f64]>, ridge: f64) -> Self {
         let (n, p) = (samples.len(), basis.len());
         if n == 0 {
             return Self { theta: DVector::zeros(p), basis, offset: 0.0 };
         }
+        let w = |r: usize| weights.and_then(|w| w.get(r)).copied().unwrap_or(1.0);
+        let total: f64 = (0..n).map(w).sum();
         // Centring the targets keeps the unpenalised constant small; it is added back in `predict`.
-        let offset = samples.iter().map(|s| s.1).sum::<f64>() / n as f64;
+        let offset = samples.iter().enumerate().map(|(r, s)| w(r) * s.1).sum::<f64>() / total;
         let mut phi = DMatrix::zeros(n, p);
         let mut row = vec![0.0; p];
         for (r, (pose, _)) in samples.iter().enumerate() {
             basis.eval_into(pose, &mut row);
+            let sw = w(r).sqrt();
+            row.iter_mut().for_each(|v| *v *= sw);
             phi.row_mut(r).copy_from_slice(&row);
         }
-        let y = DVector::from_iterator(n, samples.iter().map(|s| s.1 - offset));
-        let theta = if ridge > 0.0 { ridge_solve(&phi, &y, n as f64 * ridge) } else { None }
+        // Weighted least squares is ordinary least squares on rows scaled by √w; the ridge is scaled by the
+        // weights' sum instead of n.
+        let y = DVector::from_iterator(n, samples.iter().enumerate().map(|(r, s)| w(r).sqrt() * (s.1 - offset)));
+        let n = total;
+        let theta = if ridge > 0.0 { ridge_solve(&phi, &y, n * ridge) } else { None }
             .unwrap_or_else(|| min_norm_solve(phi, &y));
         Self { basis, theta, offset }
     }

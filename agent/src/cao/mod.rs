@@ -11,6 +11,10 @@
 //! 6. j* = argmax_j Ĵ_i(x_i(k) + α(k)·δx^(j));
 //! 7. x_i(k+1) = x_i(k) + α(k)·δx^(j*), or x_i(k) when no candidate is valid ([`Cao::decide`]).
 //!
+//! Beyond the paper, both off in [`CaoParams::paper`]: [`relocate`] sends a UAV that contributes nothing to the
+//! least-watched ground, and [`redundancy`] marks down candidates that look where another UAV looks. Both read
+//! only the coordinator's few numbers per step ([`signal`]).
+//!
 //! [`CaoParams::paper`] is the paper's: T = 30, m = 40, ρ = 3.5 m, ψ̄ = 10°, α(k) = 1.1 − k/300 (floored at 0.1), cubic φ.
 //! [`CaoParams::authors_code`] gives what the authors' Python code does instead, for comparison.
 //! Every random draw comes from the generator seeded in [`Cao::new`]: same seed, same decisions.
@@ -18,6 +22,10 @@
 pub mod basis;
 pub mod estimator;
 pub mod perturb;
+pub mod redundancy;
+pub mod relocate;
+pub mod signal;
+pub mod trust;
 
 use crate::constraints::{Constraints, Violation};
 use basis::{Basis, BasisConfig, Normalisation, YawEncoding};
@@ -26,9 +34,13 @@ use estimator::Estimator;
 use perturb::{AlphaSchedule, DiscSampling};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use redundancy::RedundancyParams;
+use relocate::{Ground, Relocation, RelocationParams, Verdict};
 use serde::{Deserialize, Serialize};
+use signal::SwarmSignal;
 use std::collections::VecDeque;
 use thiserror::Error;
+use trust::{TrustRegion, TrustRegionParams};
 
 /// Hyper-parameters of Algorithm 2.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -47,6 +59,14 @@ pub struct CaoParams {
     pub basis: BasisConfig,
     /// λ: ridge weight per sample; 0 for minimum-norm least squares.
     pub ridge: f64,
+    /// Relocation of a UAV that contributes nothing ([`relocate`]).
+    pub relocation: RelocationParams,
+    /// The redundancy term of the choice rule ([`redundancy`]).
+    pub redundancy: RedundancyParams,
+    /// An adaptive step size in place of α(k) ([`trust`]).
+    pub trust_region: TrustRegionParams,
+    /// γ: sample ℓ of the window weighs γ^(k−ℓ) in the fit (1: every sample alike, the paper).
+    pub forgetting: f64,
 }
 
 /// The paper's settings with a window of T = 60 samples instead of 30 and a stride of ρ = 5 m instead of 3.5:
@@ -61,7 +81,7 @@ pub struct CaoParams {
 /// [`CaoParams::paper`] keeps the paper's.
 impl Default for CaoParams {
     fn default() -> Self {
-        Self { window: 60, step_m: 5.0, ..Self::paper() }
+        Self { window: 60, step_m: 5.0, relocation: RelocationParams::default(), ..Self::paper() }
     }
 }
 
@@ -89,6 +109,10 @@ impl CaoParams {
             // with lighter weights slightly ahead (a heavier ridge flattens the extrapolation that drives
             // the ascent).
             ridge: 1e-6,
+            relocation: RelocationParams::OFF,
+            redundancy: RedundancyParams::OFF,
+            trust_region: TrustRegionParams::OFF,
+            forgetting: 1.0,
         }
     }
 
@@ -105,6 +129,10 @@ impl CaoParams {
             sampling: DiscSampling::RadiusUniform,
             basis: BasisConfig { degree: 3, yaw: YawEncoding::Raw, normalisation: Normalisation::Raw },
             ridge: 0.0,
+            relocation: RelocationParams::OFF,
+            redundancy: RedundancyParams::OFF,
+            trust_region: TrustRegionParams::OFF,
+            forgetting: 1.0,
         }
     }
 
@@ -130,6 +158,12 @@ impl CaoParams {
         }
         if !(self.ridge >= 0.0 && self.ridge.is_finite()) {
             return bad("ridge", format!("{} is not a finite non-negative number", self.ridge));
+        }
+        self.relocation.validate().or_else(|(field, reason)| bad(field, reason))?;
+        self.redundancy.validate().or_else(|(field, reason)| bad(field, reason))?;
+        self.trust_region.validate().or_else(|(field, reason)| bad(field, reason))?;
+        if !(self.forgetting > 0.0 && self.forgetting <= 1.0) {
+            return bad("forgetting", format!("{} is not in (0, 1]", self.forgetting));
         }
         Ok(())
     }
@@ -164,6 +198,10 @@ pub struct Cao {
     /// The last T samples (x_i(ℓ), J_i(ℓ)).
     window: VecDeque<(MonitorPose, f64)>,
     started: bool,
+    /// The swarm signal of the latest observation, for the next decision.
+    signal: Option<SwarmSignal>,
+    relocation: Relocation,
+    trust: TrustRegion,
 }
 
 impl Cao {
@@ -176,6 +214,9 @@ impl Cao {
             local_objective: 0.0,
             window: VecDeque::with_capacity(params.window + 1),
             started: false,
+            signal: None,
+            relocation: Relocation::new(params.relocation),
+            trust: TrustRegion::new(params.trust_region),
         })
     }
 
@@ -208,7 +249,10 @@ impl Cao {
             return false;
         }
         match delta {
-            Some(d) if d.is_finite() && self.started => self.local_objective += d,
+            Some(d) if d.is_finite() && self.started => {
+                self.local_objective += d;
+                self.trust.outcome(d);
+            }
             None if !self.started => self.local_objective = 0.0,
             _ => return false,
         }
@@ -220,17 +264,58 @@ impl Cao {
         true
     }
 
-    /// Lines 2–7: fits Ĵ_i, draws m candidates around `current` = x_i(k), and returns the best valid one.
+    /// What the coordinator said about the swarm at the latest observation (`None`: nothing), for the next
+    /// [`Cao::decide`]. Only the mechanisms beyond the paper read it.
+    pub fn observe_swarm(&mut self, signal: Option<SwarmSignal>) {
+        self.signal = signal;
+    }
+
+    /// Whether the UAV is on a relocation excursion.
+    pub fn relocating(&self) -> bool {
+        matches!(self.relocation.phase, relocate::Phase::Excursion { .. })
+    }
+
+    /// Lines 2–7: fits Ĵ_i, draws m candidates around `current` = x_i(k), and returns the best valid one —
+    /// unless the relocation rule sends the UAV elsewhere. With redundancy on, the best is that of
+    /// Ĵ_i − the redundancy penalty.
     pub fn decide(&mut self, current: MonitorPose, constraints: &Constraints<'_>) -> Decision {
         let p = self.params;
+        let signal = self.signal.take();
+        let ground =
+            Ground { area: constraints.area, margin_m: constraints.config.area_margin_m, others: constraints.others };
+        match self.relocation.step(&current, signal.as_ref(), &ground, &mut self.rng) {
+            Verdict::Search => {}
+            Verdict::Leave(destination) => {
+                // The samples of the crowded spot say nothing about where the UAV is going.
+                self.window.clear();
+                return self.head_for(destination, current, constraints);
+            }
+            Verdict::Travel(destination) => return self.head_for(destination, current, constraints),
+            // A new search: α(k) from its start, so that the UAV can climb the new ground at full stride.
+            Verdict::Arrive => {
+                self.k = 0;
+                self.trust.reset();
+            }
+        }
         let samples: Vec<(MonitorPose, f64)> = self.window.iter().copied().collect();
         let poses: Vec<MonitorPose> = samples.iter().map(|s| s.0).collect();
         let basis = Basis::new(&p.basis, current, &poses, p.step_m, p.yaw_step_rad.max(1e-3));
-        let estimator = Estimator::fit(basis, &samples, p.ridge);
-        let drawn = self.draw(current, constraints, p.candidates);
+        let weights: Option<Vec<f64>> = (p.forgetting < 1.0).then(|| {
+            let newest = samples.len().saturating_sub(1);
+            (0..samples.len()).map(|l| p.forgetting.powi((newest - l) as i32)).collect()
+        });
+        let estimator = Estimator::fit_weighted(basis, &samples, weights.as_deref(), p.ridge);
+        // The baselines that share `draw` keep α(k); only Algorithm 2's own choice follows the trust region.
+        let drawn = if p.trust_region.enabled {
+            self.k += 1;
+            self.draw_at(self.trust.alpha, current, constraints, p.candidates)
+        } else {
+            self.draw(current, constraints, p.candidates)
+        };
         let mut best: Option<(MonitorPose, f64)> = None;
         for &candidate in &drawn.valid {
-            let value = estimator.predict(&candidate);
+            let value =
+                estimator.predict(&candidate) - p.redundancy.penalty(&candidate, constraints.others, signal.as_ref());
             if value.is_finite() && best.is_none_or(|(_, b)| value > b) {
                 best = Some((candidate, value));
             }
@@ -239,6 +324,9 @@ impl Cao {
             Some((c, v)) => (c, v, false),
             None => (current, estimator.predict(&current), true),
         };
+        if p.trust_region.enabled {
+            self.trust.promise((!held).then(|| estimator.predict(&target) - estimator.predict(&current)));
+        }
         Decision { target, held, predicted, alpha: drawn.alpha, valid: drawn.valid.len(), rejected: drawn.rejected }
     }
 
@@ -268,11 +356,32 @@ impl Cao {
         self.draw(current, constraints, count).valid
     }
 
+    /// One step of an excursion: of m candidates at full stride α(0), the one nearest `destination`.
+    fn head_for(&mut self, destination: [f64; 2], current: MonitorPose, constraints: &Constraints<'_>) -> Decision {
+        /// Metres of progress a 1 rad turn away from the bearing is worth: the camera looks ahead where it can.
+        const TURN_WEIGHT_M_PER_RAD: f64 = 5.0;
+        let drawn = self.draw_at(self.params.alpha.alpha(0), current, constraints, self.params.candidates);
+        let pick = relocate::toward(destination, &drawn.valid, TURN_WEIGHT_M_PER_RAD);
+        Decision {
+            target: pick.unwrap_or(current),
+            held: pick.is_none(),
+            predicted: f64::NAN,
+            alpha: drawn.alpha,
+            valid: drawn.valid.len(),
+            rejected: drawn.rejected,
+        }
+    }
+
     /// Lines 4–5: draws `count` perturbations at α(k) (then k advances) and sorts them by the constraints.
     fn draw(&mut self, current: MonitorPose, constraints: &Constraints<'_>, count: usize) -> Drawn {
-        let p = self.params;
-        let alpha = p.alpha.alpha(self.k);
+        let alpha = self.params.alpha.alpha(self.k);
         self.k += 1;
+        self.draw_at(alpha, current, constraints, count)
+    }
+
+    /// `count` perturbations at `alpha`, sorted by the constraints.
+    fn draw_at(&mut self, alpha: f64, current: MonitorPose, constraints: &Constraints<'_>, count: usize) -> Drawn {
+        let p = self.params;
         let (radius, yaw_range) = (p.step_m * alpha, p.yaw_step_rad * alpha);
         let mut drawn = Drawn { alpha, valid: Vec::with_capacity(count), rejected: Vec::new() };
         for _ in 0..count {

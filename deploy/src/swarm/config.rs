@@ -91,6 +91,26 @@ mod tests {
         assert_eq!(back, f);
     }
 
+    /// One line selects the paper's method in every process, and the text of the preset cannot drift from
+    /// `CaoParams::paper` and `ContributionConfig::paper`.
+    #[test]
+    fn the_paper_preset_is_the_papers_method_and_the_files_own_values_still_win() {
+        let f: SwarmFile = config::parse("[algorithm]\npreset = \"paper\"\n").unwrap();
+        assert_eq!(f.algorithm, convcao_agent::CaoParams::paper());
+        assert_eq!(f.coordinator, ContributionConfig::paper());
+        let agent: convcao_agent::AgentFile = config::parse("[algorithm]\npreset = \"paper\"\n").unwrap();
+        assert_eq!(agent.algorithm, convcao_agent::CaoParams::paper());
+        let coordinator: CoordinatorFile = config::parse("[algorithm]\npreset = \"paper\"\n").unwrap();
+        assert_eq!(coordinator.coordinator, ContributionConfig::paper());
+        let text = "[algorithm]\npreset = \"paper\"\nwindow = 45\n[algorithm.relocation]\npatience_steps = 5\n";
+        let f: SwarmFile = config::parse(text).unwrap();
+        assert_eq!((f.algorithm.window, f.algorithm.step_m), (45, 3.5));
+        assert_eq!((f.algorithm.relocation.enabled, f.algorithm.relocation.patience_steps), (false, 5));
+        let f: SwarmFile = config::parse("[algorithm]\npreset = \"default\"\n").unwrap();
+        assert_eq!(f, SwarmFile::default());
+        assert_ne!(SwarmFile::default().algorithm, convcao_agent::CaoParams::paper());
+    }
+
     #[test]
     fn misspelt_sections_and_fields_are_named() {
         let e = config::parse::<SwarmFile>("[algoritm]\nwindow = 3\n").unwrap_err();

@@ -21,6 +21,11 @@ impl Camera {
         Self { tan_half_h, tan_half_v: tan_half_h * 240.0 / 320.0, pitch_down: 45f64.to_radians(), range_scale_m: 30.0 }
     }
 
+    /// The camera's pitch below the horizon, radians.
+    pub fn pitch_down(&self) -> f64 {
+        self.pitch_down
+    }
+
     /// Confidence of an object at `object` for a UAV at `pose`, altitude `altitude`:
     /// 0 outside the frustum, else exp(−(r/30)²)·(1 − (u² + v²)/4).
     pub fn confidence(&self, pose: &MonitorPose, altitude: f64, object: &Point3) -> f64 {

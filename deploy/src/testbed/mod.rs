@@ -23,16 +23,40 @@ pub use run::{Policy, RunResult, run};
 pub use world::{TestbedConfig, World};
 
 use convcao_agent::CaoParams;
-use convcao_coordinator::DeltaMode;
+use convcao_agent::cao::redundancy::RedundancyParams;
+use convcao_agent::cao::relocate::RelocationParams;
+use convcao_agent::cao::trust::TrustRegionParams;
+use convcao_coordinator::{ContributionConfig, DeltaMode};
 
-/// The policies the test bed compares, by name: the two baselines, Algorithm 2 with the paper's and with the
-/// authors' Δ, and the authors' code's settings throughout.
+/// The policies the test bed compares, by name: the two baselines; Algorithm 2 in the paper's form, with the
+/// authors' Δ and with the authors' code's settings throughout; the project's estimator and Δ with neither
+/// mechanism beyond the paper (`marginal`), with each alone, and the shipped default (`default`).
 pub fn standard_policies(steps: u64) -> Vec<(&'static str, Policy)> {
+    let paper_delta = |delta| ContributionConfig { delta, ..ContributionConfig::paper() };
+    let bare = CaoParams {
+        relocation: RelocationParams::OFF,
+        redundancy: RedundancyParams::OFF,
+        trust_region: TrustRegionParams::OFF,
+        forgetting: 1.0,
+        ..CaoParams::default()
+    };
+    let redundancy = RedundancyParams { enabled: true, ..RedundancyParams::OFF };
+    let trust_region = TrustRegionParams { enabled: true, ..TrustRegionParams::OFF };
+    let ours = |params| Policy::ConvCao { params, contribution: ContributionConfig::default() };
     vec![
         ("stay", Policy::Stay),
         ("random", Policy::RandomWalk { params: CaoParams::paper() }),
-        ("paper", Policy::ConvCao { params: CaoParams::paper(), delta: DeltaMode::PAPER }),
-        ("undivided", Policy::ConvCao { params: CaoParams::paper(), delta: DeltaMode::Undivided }),
-        ("authors", Policy::ConvCao { params: CaoParams::authors_code(steps), delta: DeltaMode::Undivided }),
+        ("paper", Policy::ConvCao { params: CaoParams::paper(), contribution: paper_delta(DeltaMode::PAPER) }),
+        ("undivided", Policy::ConvCao { params: CaoParams::paper(), contribution: paper_delta(DeltaMode::Undivided) }),
+        (
+            "authors",
+            Policy::ConvCao { params: CaoParams::authors_code(steps), contribution: paper_delta(DeltaMode::Undivided) },
+        ),
+        ("marginal", ours(bare)),
+        ("relocation", ours(CaoParams { relocation: RelocationParams::default(), ..bare })),
+        ("redundancy", ours(CaoParams { redundancy, ..bare })),
+        ("trust", ours(CaoParams { trust_region, ..bare })),
+        ("forgetting", ours(CaoParams { forgetting: 0.97, ..bare })),
+        ("default", ours(CaoParams::default())),
     ]
 }

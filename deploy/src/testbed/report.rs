@@ -77,6 +77,35 @@ impl Comparison {
         self.column(p).fold(f64::NEG_INFINITY, f64::max)
     }
 
+    /// `{"<policy>": {"mean": …, "min": …, "max": …}, …}`: each policy's fraction of the optimum over the seeds.
+    pub fn summary_json(&self) -> String {
+        let map: serde_json::Map<String, serde_json::Value> = (0..self.policies.len())
+            .map(|p| {
+                let stats = serde_json::json!({ "mean": self.mean(p), "min": self.min(p), "max": self.max(p) });
+                (self.policies[p].clone(), stats)
+            })
+            .collect();
+        serde_json::Value::Object(map).to_string()
+    }
+
+    /// Per policy, the seeds that fall short: below 0.6 of the optimum (the ≈ 0.45 band: a hot spot unseen and
+    /// a UAV wasted) and within [0.6, 0.9) (the ≈ 0.75 band), one line per policy.
+    pub fn bands(&self) -> String {
+        let mut out = String::new();
+        for (p, name) in self.policies.iter().enumerate() {
+            let seeds = |lo: f64, hi: f64| -> Vec<String> {
+                self.rows.iter().filter(|r| (lo..hi).contains(&r.fractions[p])).map(|r| r.seed.to_string()).collect()
+            };
+            let _ = writeln!(
+                out,
+                "{name:>10}: < 0.6 [{}]  0.6–0.9 [{}]",
+                seeds(f64::MIN, 0.6).join(" "),
+                seeds(0.6, 0.9).join(" ")
+            );
+        }
+        out
+    }
+
     /// The per-seed table with mean, min and max rows.
     pub fn table(&self) -> String {
         let mut out = format!("{:>5} {:>8}", "seed", "optimum");

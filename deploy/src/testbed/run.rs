@@ -2,8 +2,9 @@
 
 use super::world::World;
 use convcao_agent::cao::perturb;
+use convcao_agent::cao::signal::{SwarmSignal, footprint_ahead};
 use convcao_agent::{Cao, CaoParams, ConstraintConfig, Constraints, ObstacleMap};
-use convcao_coordinator::{ContributionConfig, DeltaMode, UavStep, contributions};
+use convcao_coordinator::{ContributionConfig, UavStep, contributions};
 use convcao_proto::messages::Detection;
 use convcao_proto::{MonitorPose, UavId};
 use rand::{RngExt, SeedableRng};
@@ -18,7 +19,7 @@ pub enum Policy {
     /// the same disc, α(k) and constraints).
     RandomWalk { params: CaoParams },
     /// Algorithms 1 + 2.
-    ConvCao { params: CaoParams, delta: DeltaMode },
+    ConvCao { params: CaoParams, contribution: ContributionConfig },
 }
 
 /// J(k) of a run and where the UAVs ended.
@@ -47,8 +48,8 @@ pub fn run(world: &World, policy: Policy) -> RunResult {
     let mut trajectories: Vec<Vec<MonitorPose>> = poses.iter().map(|p| vec![*p]).collect();
     let mut j = Vec::with_capacity(world.config.steps as usize);
     let (contribution_config, mut agents, mut walkers) = match policy {
-        Policy::ConvCao { params, delta } => (
-            ContributionConfig { delta, ..ContributionConfig::paper() },
+        Policy::ConvCao { params, contribution } => (
+            contribution,
             (0..n).map(|i| Cao::new(params, seed_of(i)).expect("valid parameters")).collect(),
             Vec::new(),
         ),
@@ -66,6 +67,7 @@ pub fn run(world: &World, policy: Policy) -> RunResult {
         let before = previous.as_ref().map(|(p, d)| uav_steps(&ids, p, d)).unwrap_or_default();
         let scored = contributions(&now, &before, &contribution_config).expect("test-bed detections are valid");
         j.push(scored.report.j);
+        let marginals: Vec<(UavId, f64)> = scored.contributions.iter().map(|c| (c.uav, c.marginal)).collect();
 
         let mut next = poses.clone();
         for i in 0..n {
@@ -81,6 +83,8 @@ pub fn run(world: &World, policy: Policy) -> RunResult {
                 Policy::Stay => poses[i],
                 Policy::ConvCao { .. } => {
                     agents[i].observe(poses[i], scored.contributions[i].delta);
+                    let ahead = footprint_ahead(World::altitude(i), world.camera.pitch_down());
+                    agents[i].observe_swarm(SwarmSignal::of(ids[i], scored.report.j, &marginals, ahead));
                     agents[i].decide(poses[i], &constraints).target
                 }
                 Policy::RandomWalk { params } => {

@@ -14,6 +14,8 @@ pub struct Contribution {
     pub pose: MonitorPose,
     /// Δ_i(k); `None` when it is undefined (the UAV has no previous step in the run, e.g. it just joined).
     pub delta: Option<f64>,
+    /// m_i(k) = J(k) − J_−i(k), the UAV's marginal contribution: near 0 when other UAVs see all it sees.
+    pub marginal: f64,
 }
 
 /// J(k) and every member's Δ_i(k).
@@ -34,6 +36,7 @@ impl Validate for StepContributions {
             if let Some(d) = c.delta {
                 finite("contributions.delta", d)?;
             }
+            in_range("contributions.marginal", c.marginal, -1e9, 1e9)?;
         }
         Ok(())
     }

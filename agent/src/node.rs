@@ -125,7 +125,7 @@ pub struct AgentNode<D> {
 impl<D: Detector> AgentNode<D> {
     /// The node of UAV `uav` for the run described by `file` (validated by the caller).
     pub fn new(uav: UavId, file: &AgentFile, detector: D) -> Result<Self, crate::cao::ParamError> {
-        let area = convcao_proto::paper_area(file.common.run.area).ok_or_else(|| crate::cao::ParamError {
+        let area = file.common.operational_area().ok_or_else(|| crate::cao::ParamError {
             field: "run.area",
             reason: format!("{} is not an operational area", file.common.run.area),
         })?;

@@ -61,6 +61,7 @@ pub fn bundle(opts: &BundleOptions) -> anyhow::Result<PathBuf> {
     file.zenoh.certs = Some(PathBuf::from("certs"));
     file.detector.model = PathBuf::from(&model);
     file.detector.onnxruntime = None;
+    file.pin_area();
     std::fs::write(out.join("swarm.toml"), file.to_toml())?;
     let run = out.join("run.sh");
     let id = opts.agent;

@@ -97,6 +97,11 @@ pub struct Common {
     pub run: RunSection,
     pub zenoh: ZenohSection,
     pub timeouts: TimeoutSection,
+    /// `[area]`: the operational area's geometry (`shape = "circle"` with `center` and `radius`, or
+    /// `shape = "polygon"` with `vertices`). Absent, every process takes area `run.area` of the built-in
+    /// city; `swarm run` writes it out, so that a host built from another version flies the same area.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub area: Option<crate::OperationalArea>,
 }
 
 #[derive(Debug, Error)]
@@ -185,7 +190,15 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
 }
 
 impl Common {
+    /// The operational area: `[area]` when the file gives one, else area `run.area` of the built-in city.
+    pub fn operational_area(&self) -> Option<crate::OperationalArea> {
+        self.area.clone().or_else(|| crate::paper_area(self.run.area))
+    }
+
     pub fn validate(&self) -> Result<(), ConfigError> {
+        if let Some(area) = &self.area {
+            area.validate().map_err(|e| field_error("area", e.to_string()))?;
+        }
         let r = &self.run;
         if r.name.is_empty()
             || r.name.len() > 64

@@ -17,7 +17,7 @@ use crate::world::World;
 use convcao_proto::keys::Keys;
 use convcao_proto::messages::{DespawnRequest, GroundTruth, PoseCommand, SensorFrame, SpawnRequest, Tick, UavState};
 use convcao_proto::process::Membership;
-use convcao_proto::{Message, MonitorPose, Refusals, UavId};
+use convcao_proto::{Message, MonitorPose, OperationalArea, Refusals, UavId};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::collections::{BTreeMap, BTreeSet};
@@ -58,11 +58,13 @@ impl WorldSection {
 }
 
 /// The world a run's simulator serves.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct WorldConfig {
     pub seed: u64,
     /// Operational area (0, 1, 2 for #1, #2, #3) where UAVs spawn when they do not ask for a pose.
     pub area: usize,
+    /// Its geometry when the run's file gives one (`[area]`), instead of the city's area `area`.
+    pub shape: Option<OperationalArea>,
     pub camera: CameraSpec,
     pub world: WorldSection,
 }
@@ -235,7 +237,7 @@ impl Lockstep {
     /// A start pose drawn from the seed and the UAV id: inside the area, clear of buildings and other UAVs.
     fn spawn_pose(&self, uav: UavId, slot: u32) -> MonitorPose {
         let mut rng = ChaCha8Rng::seed_from_u64(self.config.seed ^ (0x5EED_u64 << 32) ^ uav.0 as u64);
-        let area = &self.world.city.areas[self.config.area];
+        let area = self.config.shape.as_ref().unwrap_or(&self.world.city.areas[self.config.area]);
         let altitude = crate::world::altitude_of_slot(slot);
         for _ in 0..1000 {
             let p = sample_pose(&mut rng, area);
@@ -319,7 +321,13 @@ mod tests {
 
     fn sim() -> (Lockstep, Keys) {
         let keys = Keys::new(&RunName::new("t").unwrap());
-        let config = WorldConfig { seed: 1, area: 0, camera: CameraSpec::default(), world: WorldSection::default() };
+        let config = WorldConfig {
+            seed: 1,
+            area: 0,
+            shape: None,
+            camera: CameraSpec::default(),
+            world: WorldSection::default(),
+        };
         (Lockstep::new(config, keys.clone()), keys)
     }
 

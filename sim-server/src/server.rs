@@ -84,7 +84,7 @@ pub async fn serve(
         .await
         .map_err(|e| anyhow::anyhow!("cannot declare the liveliness token: {e}"))?;
 
-    let mut sim = Lockstep::new(config.world, keys.clone());
+    let mut sim = Lockstep::new(config.world.clone(), keys.clone());
     sim.silent_after = config.silent_steps;
     let mut summary = ServerSummary::default();
     let finish = |sim: &Lockstep, mut summary: ServerSummary| {

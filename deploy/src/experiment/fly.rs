@@ -46,7 +46,13 @@ pub fn fly(file: &SwarmFile, policy: Policy, detector: &SharedDetector) -> anyho
     file.validate().context("invalid run file")?;
     let run = &file.run;
     let keys = Keys::new(&RunName::new(&run.name)?);
-    let world = WorldConfig { seed: run.seed, area: run.area as usize - 1, camera: file.camera, world: file.sim };
+    let world = WorldConfig {
+        seed: run.seed,
+        area: run.area as usize - 1,
+        shape: file.area.clone(),
+        camera: file.camera,
+        world: file.sim,
+    };
     let mut sim = Sim::new(world, keys.clone());
     let run_id = if run.id.is_empty() { format!("{}-seed-{}", run.name, run.seed) } else { run.id.clone() };
     let mut coordinator = Coordinator::new(keys.clone(), run.steps, file.coordinator, &[]).with_run_id(run_id);

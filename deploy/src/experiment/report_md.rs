@@ -37,7 +37,23 @@ These are the defaults (`[coordinator] counterfactual = \"marginal_difference\"`
 above on the same seeds. The city changed before any of this: area #1 had no parked vehicle and nothing standing \
 still, so nothing could be learned there; kerbside parking and people standing at bus stops, shop fronts and in \
 courtyards made about 60 % of its objects still. Area #3, the semi-urban district, then still had only 28 % (its \
-climb was 1.27); parking along its streets and residents in their front gardens now make it about 60 % too.";
+climb was 1.27); parking along its streets and residents in their front gardens now make it about 60 % too.\n\n\
+## Beyond the paper\n\n\
+One mechanism is on by default, `[algorithm.relocation]`: a UAV whose marginal contribution m_i stays at or below \
+0.1 of the swarm's mean share for 10 steps, while no other UAV contributes less, flies at full stride to the point \
+of the area farthest from the other UAVs' camera footprints and resumes Algorithm 2 with α(k) reset once it sees \
+ground of its own. It is the remedy for the paper's one failure on the synthetic test bed (two UAVs on one hot \
+spot, another unseen; see the README): there it lifts the mean fraction of the optimum from 0.68 to 0.96. In this \
+city it almost never fires — the four UAVs' shares stay between about 0.5 and 1.5, at or below 0.1 in under 1 % \
+of UAV-steps — and on development seeds 100–115 it left the mean final J where it was (68.2 / 100.1 / 60.8 \
+against 67.5 / 100.1 / 60.8 without it). The other mechanisms measured there stay off; changes of the mean \
+final J on areas #1 / #2 / #3 against that default, same seeds: the redundancy term (λ = 0.1: −1 % / −1 % / \
++0.5 %; λ = 0.3: about the same), the trust region (−11 % / −12 % / −18 %), recency weights γ = 0.97 (+5 % / 0 % \
+/ −5 %), γ = 0.97 with a quadratic basis (+11 % / +2 % / −4 %), a quadratic basis alone (+8 % / +1 % / 0 %, but \
+per-seed median ratios 1.06 / 0.98 / 0.99), a relocation threshold of 0.4 (no change on most seeds). What \
+separates ConvCAO from the semi-exhaustive search in this city is how fast and how high one UAV climbs its own \
+noisy objective, not UAVs wasted on shared ground. `[algorithm] preset = \"paper\"` selects the paper's method \
+(Algorithms 1 and 2) in one line.";
 
 fn opt(v: Option<f64>) -> String {
     v.map_or("—".into(), |v| format!("{v:.2}"))

@@ -23,6 +23,8 @@ pub struct SwarmFile {
     pub run: RunSection,
     pub zenoh: ZenohSection,
     pub timeouts: TimeoutSection,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub area: Option<convcao_proto::OperationalArea>,
     pub camera: CameraSpec,
     pub sim: WorldSection,
     pub coordinator: ContributionConfig,
@@ -39,7 +41,15 @@ impl SwarmFile {
     }
 
     pub fn common(&self) -> Common {
-        Common { run: self.run.clone(), zenoh: self.zenoh.clone(), timeouts: self.timeouts }
+        Common { run: self.run.clone(), zenoh: self.zenoh.clone(), timeouts: self.timeouts, area: self.area.clone() }
+    }
+
+    /// Writes the operational area's geometry into `[area]` (when the file has none) so that every process, on
+    /// every host, flies the area this build means by `run.area`, whatever its own build would compute.
+    pub fn pin_area(&mut self) {
+        if self.area.is_none() {
+            self.area = convcao_proto::paper_area(self.run.area);
+        }
     }
 
     /// Every section's own checks, by the process that owns it; the error names the field.
@@ -109,6 +119,27 @@ mod tests {
         let f: SwarmFile = config::parse("[algorithm]\npreset = \"default\"\n").unwrap();
         assert_eq!(f, SwarmFile::default());
         assert_ne!(SwarmFile::default().algorithm, convcao_agent::CaoParams::paper());
+    }
+
+    #[test]
+    fn the_area_is_written_into_the_file_and_a_files_own_area_is_flown_and_checked() {
+        let mut f = SwarmFile::default();
+        f.run.area = 2;
+        f.pin_area();
+        let back: SwarmFile = config::parse(&f.to_toml()).unwrap();
+        assert_eq!(back.area, convcao_proto::paper_area(2));
+        assert_eq!(back.agent_view().common.operational_area(), convcao_proto::paper_area(2));
+        let text = "[area]\nshape = \"circle\"\ncenter = [10.0, -5.0]\nradius = 40.0\n";
+        let f: SwarmFile = config::parse(text).unwrap();
+        f.validate().unwrap();
+        let circle = convcao_proto::OperationalArea::Circle { center: [10.0, -5.0], radius: 40.0 };
+        assert_eq!(f.agent_view().common.operational_area(), Some(circle.clone()));
+        let agent: AgentFile = config::parse(text).unwrap();
+        assert_eq!(agent.common.operational_area(), Some(circle));
+        let f: SwarmFile = config::parse("[area]\nshape = \"circle\"\ncenter = [0.0, 0.0]\nradius = -1.0\n").unwrap();
+        assert!(f.validate().unwrap_err().to_string().starts_with("area: "), "{:?}", f.validate());
+        let e = config::parse::<SwarmFile>("[area]\nshape = \"square\"\n").unwrap_err();
+        assert!(e.contains("square"), "{e}");
     }
 
     #[test]

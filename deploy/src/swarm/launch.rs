@@ -35,6 +35,7 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
     if file.run.id.is_empty() {
         file.run.id = convcao_coordinator::service::fresh_run_id(&RunName::new(&file.run.name)?);
     }
+    file.pin_area();
     if out.join("run.jsonl").exists() {
         bail!("{} already holds a run (run.jsonl): choose another --out, or remove it", out.display());
     }

@@ -64,7 +64,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let (run, t) = (&file.common.run, file.common.timeouts);
     let config = ServerConfig {
         run: RunName::new(&run.name)?,
-        world: WorldConfig { seed: run.seed, area: run.area as usize - 1, camera: file.camera, world: file.sim },
+        world: WorldConfig {
+            seed: run.seed,
+            area: run.area as usize - 1,
+            shape: file.common.area.clone(),
+            camera: file.camera,
+            world: file.sim,
+        },
         step_timeout: Duration::from_millis(t.commands_ms),
         expect_uavs: run.uavs as usize,
         start_timeout: Duration::from_millis(t.start_ms),
@@ -83,6 +89,7 @@ pub fn serve(args: &ServeArgs) -> anyhow::Result<()> {
         world: WorldConfig {
             seed: args.seed,
             area: args.area as usize - 1,
+            shape: None,
             camera: args.image.spec()?,
             world: WorldSection::default(),
         },

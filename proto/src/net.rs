@@ -154,6 +154,13 @@ impl NetConfig {
         config.insert_json5("connect/endpoints", &json(&self.connect)).map_err(z)?;
         config.insert_json5("transport/link/tx/lease", &self.lease_ms.to_string()).map_err(z)?;
         config.insert_json5("transport/link/tx/keep_alive", "4").map_err(z)?;
+        // A blocking message (every lockstep message is one) waits this long for room in a link's queue before
+        // the link is closed; Zenoh's default is 5 s. While the link to a cut-off host is full, that wait holds up
+        // the router's forwarding of everyone's traffic: a lease's worth bounds it by what the lease tolerates.
+        let block_us = (self.lease_ms * 1000).to_string();
+        config
+            .insert_json5("transport/link/tx/queue/congestion_control/block/wait_before_close", &block_us)
+            .map_err(z)?;
         // Clients and peers keep trying to reach a restarted router or peer.
         config.insert_json5("connect/timeout_ms", "-1").map_err(z)?;
         config.insert_json5("connect/exit_on_failure", "false").map_err(z)?;

@@ -50,7 +50,8 @@ against 67.5 / 100.1 / 60.8 without it). The other mechanisms measured there sta
 final J on areas #1 / #2 / #3 against that default, same seeds: the redundancy term (λ = 0.1: −1 % / −1 % / \
 +0.5 %; λ = 0.3: about the same), the trust region (−11 % / −12 % / −18 %), recency weights γ = 0.97 (+5 % / 0 % \
 / −5 %), γ = 0.97 with a quadratic basis (+11 % / +2 % / −4 %), a quadratic basis alone (+8 % / +1 % / 0 %, but \
-per-seed median ratios 1.06 / 0.98 / 0.99), a relocation threshold of 0.4 (no change on most seeds), and a \
+per-seed median ratios 1.06 / 0.98 / 0.99), a relocation threshold of 0.4 (no change on most seeds), a linear basis \
+(T = 20: −2 % / −8 % / −8 %; T = 60: −11 % / −23 % / −15 %), and a \
 view model that scored candidates by the UAV's own detections of the last 5 steps they would keep in frame \
 unseen by the others (weight 1: +2 % / −3 % / +0.5 %; weight 3: +2 % / −1 % / −7 %; removed). What \
 separates ConvCAO from the semi-exhaustive search in this city is how fast and how high one UAV climbs its own \

@@ -42,7 +42,7 @@ pub fn project(pose: &CameraPose, k: &Intrinsics, point: &Point3) -> Option<(f64
     let d = [point.x - pose.position.x, point.y - pose.position.y, point.z - pose.position.z];
     let dot = |axis: &[f64; 3]| axis[0] * d[0] + axis[1] * d[1] + axis[2] * d[2];
     let depth = dot(&a[2]);
-    if !(depth > 1e-6) {
+    if depth.is_nan() || depth <= 1e-6 {
         return None;
     }
     let (u, v) = (k.cx + k.fx * dot(&a[0]) / depth, k.cy + k.fy * dot(&a[1]) / depth);

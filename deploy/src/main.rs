@@ -36,6 +36,10 @@ enum Command {
     /// an error after --idle-s without a step). Start the sim-server, the coordinator and the agents on their
     /// hosts with the same file.
     Router(RouterArgs),
+    /// Run the distributed swarm (`swarm run`) at growing sizes and compare its steps/s with the rate its own
+    /// render and detection times allow on this machine's cores; with each process kind's resident memory.
+    /// Writes OUT/scale.json, OUT/scale.md and OUT/scale.png, and each size's run in OUT/n-<n>.
+    BenchScale(convcao_deploy::swarm::scale::ScaleArgs),
     /// Print the run's router configuration for `zenohd -c FILE` (the same endpoint, the launcher's TLS files and
     /// the access-control list `swarm router` uses), to run Eclipse Zenoh's own router instead
     ZenohdConfig {
@@ -158,6 +162,7 @@ fn main() -> ExitCode {
             println!("{}", convcao_deploy::swarm::router::zenohd_config(&file)?);
             Ok(())
         }
+        Command::BenchScale(args) => convcao_deploy::swarm::scale::command(args),
         Command::Router(args) => {
             let file = SwarmFile::load(&args.config)?;
             file.validate().context("invalid run file")?;
@@ -227,14 +232,18 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     let options = LaunchOptions { file, out: args.out, bins, progress: !args.quiet, issue_certs };
     let summary = runtime.block_on(launch(options))?;
     println!(
-        "{} steps with {} UAVs on area #{}: J from {:.2} (first 5 steps) to {:.2} (last 50), {:.1} steps/s, \
-         coordination overhead {:.2} ms (median)",
+        "{} steps with {} UAVs on area #{}: J from {:.2} (first 5 steps) to {:.2} (last 50), {:.1} steps/s \
+         ({:.0} % of the {:.1} that rendering and detection alone would allow on {} cores), coordination \
+         overhead {:.2} ms (median)",
         summary.steps,
         summary.uavs,
         summary.area,
         summary.initial_j,
         summary.final_j,
         summary.steps_per_s,
+        100.0 * summary.steps_per_s / summary.ideal_steps_per_s.max(1e-9),
+        summary.ideal_steps_per_s,
+        summary.cores,
         summary.coordination_overhead_ms.median
     );
     println!("results in {}: summary.json, run.jsonl, j.png, trajectories.png, views/", out.display());

@@ -44,6 +44,30 @@ pub struct ServerSummary {
     pub collisions: u64,
     /// Times a UAV left the lockstep for missing its commands.
     pub silenced: u64,
+    /// Rendering one UAV's frame (RGB and depth), milliseconds of this process's time.
+    pub render_ms: RenderTimes,
+    #[serde(skip)]
+    render_samples: Vec<f64>,
+}
+
+/// The median and 90th percentile of the frames' render times.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct RenderTimes {
+    pub median: f64,
+    pub p90: f64,
+    pub frames: usize,
+}
+
+impl RenderTimes {
+    fn of(samples: &[f64]) -> Self {
+        let mut v: Vec<f64> = samples.iter().copied().filter(|x| x.is_finite()).collect();
+        if v.is_empty() {
+            return Self::default();
+        }
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+        Self { median: at(0.5), p90: at(0.9), frames: v.len() }
+    }
 }
 
 /// Why the server stopped before its last step.
@@ -91,6 +115,7 @@ pub async fn serve(
         summary.rejected = sim.refusals.clone();
         summary.spawned = sim.spawned;
         summary.silenced = sim.silenced;
+        summary.render_ms = RenderTimes::of(&summary.render_samples);
         summary
     };
     // One event into the lockstep; the UAV whose command for this step it was.
@@ -151,7 +176,8 @@ pub async fn serve(
         }
         let live = sim.live();
         let paced = tokio::time::Instant::now() + Duration::from_millis(config.world.world.step_period_ms);
-        publish_step(session, &keys, &sim, &sim.alive(), &live, config.publish_truth).await?;
+        let rendered = publish_step(session, &keys, &sim, &sim.alive(), &live, config.publish_truth).await?;
+        summary.render_samples.extend(rendered);
         // Wait for every live UAV's command for this step, or the timeout.
         let deadline = tokio::time::Instant::now() + config.step_timeout;
         let mut waiting: BTreeSet<UavId> = live.iter().copied().collect();
@@ -196,7 +222,7 @@ pub async fn serve(
 
 /// Every UAV's state, the frames of the UAVs whose agents are alive (each published as soon as it is rendered,
 /// so the first agent starts while the others' frames render), the ground truth, then the tick for the `live`
-/// UAVs of the lockstep.
+/// UAVs of the lockstep. Returns each frame's render time, milliseconds.
 async fn publish_step(
     session: &zenoh::Session,
     keys: &Keys,
@@ -204,21 +230,25 @@ async fn publish_step(
     alive: &[UavId],
     live: &[UavId],
     with_truth: bool,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<Vec<f64>> {
+    let mut rendered = Vec::with_capacity(alive.len());
     let z = |e: zenoh::Error| anyhow::anyhow!("cannot publish: {e}");
     let objects = sim.world.traffic.objects();
     for &id in sim.world.uavs.keys() {
         if let Some(state) = sim.state_of(id) {
             publish(session, keys.state(id), encode(&state)).await.map_err(z)?;
         }
+        let started = std::time::Instant::now();
         if alive.contains(&id)
             && let Some(frame) = sim.frame_of(id, &objects)
         {
+            rendered.push(started.elapsed().as_secs_f64() * 1e3);
             publish(session, keys.frame(id), encode(&frame)).await.map_err(z)?;
         }
     }
     if with_truth {
         publish(session, keys.truth(), encode(&sim.truth(&objects))).await.map_err(z)?;
     }
-    publish(session, keys.tick(), encode(&sim.tick(live))).await.map_err(z)
+    publish(session, keys.tick(), encode(&sim.tick(live))).await.map_err(z)?;
+    Ok(rendered)
 }

@@ -36,6 +36,7 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
         file.run.id = convcao_coordinator::service::fresh_run_id(&RunName::new(&file.run.name)?);
     }
     file.pin_area();
+    raise_lease_for_one_machine(&mut file);
     if out.join("run.jsonl").exists() {
         bail!("{} already holds a run (run.jsonl): choose another --out, or remove it", out.display());
     }
@@ -48,7 +49,9 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
     let config_path = out.join("swarm.toml");
     std::fs::write(&config_path, file.to_toml()).with_context(|| format!("cannot write {}", config_path.display()))?;
     let keys = Keys::new(&RunName::new(&file.run.name)?);
-    let mut observer = Observer::open(&file.zenoh, &keys, true, true).await?;
+    // The last frames are kept for the pictures; only the last few steps' are asked for (see `keep_frames`).
+    const FRAMES_FROM_END: u64 = 3;
+    let mut observer = Observer::open(&file.zenoh, &keys, true, file.run.steps <= FRAMES_FROM_END).await?;
     let mut procs = Processes::new(bins, &out, &config_path).context("cannot prepare the run directory")?;
     let start = |r: std::io::Result<()>, what: &str| r.with_context(|| format!("cannot start {what}"));
     start(procs.start_sim(), "the sim-server")?;
@@ -80,6 +83,11 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
                     last_progress = Instant::now();
                     bar.set_position(s.step + 1);
                     bar.set_message(format!("J = {:.2}  ({} UAVs)", s.j, s.uavs.len()));
+                    if s.step + FRAMES_FROM_END >= steps
+                        && let Err(e) = observer.keep_frames(&keys).await
+                    {
+                        tracing::warn!("the final pictures will lack the views: {e}");
+                    }
                     if s.step + 1 >= steps {
                         break Ok(());
                     }
@@ -121,11 +129,29 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
         (Some(a), Some(b)) if records.len() > 1 && b > a => (records.len() - 1) as f64 / (b - a).as_secs_f64(),
         _ => 0.0,
     };
-    let summary = summarise(&records, &out.join("agents"), &file.run, steps_per_s);
+    let render = super::summary::read_render_times(&out.join("sim-summary.json"));
+    let summary = summarise(&records, &out.join("agents"), &file.run, steps_per_s, render);
     let json = serde_json::to_string_pretty(&summary)?;
     std::fs::write(out.join("summary.json"), json + "\n").context("cannot write summary.json")?;
     draw_pictures(&file, &out, &records, &frames).context("cannot draw the run's pictures")?;
     outcome.map(|()| summary).map_err(|e| anyhow::anyhow!("{e}; what ran is summarised in {}", out.display()))
+}
+
+/// Every process of `swarm run` shares this machine's cores. With many agents, the router's and the other
+/// processes' link tasks can go unscheduled for longer than a 1 s lease while the agents detect: 64 agents on
+/// 2 cores with the default 1 s lease lost every session at once twice in 40 steps (each process saw all the
+/// others leave, then join again a step later), with 3 s none did. The lease is raised to 50 ms per UAV when
+/// it is shorter, and the run's file says so.
+pub fn raise_lease_for_one_machine(file: &mut SwarmFile) {
+    let floor = 50 * u64::from(file.run.uavs);
+    if file.zenoh.lease_ms < floor {
+        tracing::info!(
+            from = file.zenoh.lease_ms,
+            to = floor,
+            "a lease of 50 ms per UAV: they share this machine's cores"
+        );
+        file.zenoh.lease_ms = floor.min(60_000);
+    }
 }
 
 /// The last step in the run log, if any.
@@ -168,7 +194,7 @@ fn draw_pictures(
         .collect();
     let area_index = file.run.area as usize - 1;
     let city = City::generate(file.run.seed);
-    let area = &convcao_proto::paper_areas()[area_index];
+    let area = &file.common().operational_area().unwrap_or_else(|| convcao_proto::paper_areas()[area_index].clone());
     save(pictures::trajectories(&city, area, area_index, &tracks, &finals), "trajectories.png")?;
     // Each UAV's last view with what its detector sees in it, as the agents ran it.
     std::fs::create_dir_all(out.join("views"))?;
@@ -179,4 +205,24 @@ fn draw_pictures(
         save(picture, &format!("views/uav-{}.png", uav.0))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_large_swarm_on_one_machine_gets_a_longer_lease_and_a_small_one_keeps_its_own() {
+        let lease = |uavs, lease_ms| {
+            let mut f = SwarmFile::default();
+            (f.run.uavs, f.zenoh.lease_ms) = (uavs, lease_ms);
+            raise_lease_for_one_machine(&mut f);
+            f.zenoh.lease_ms
+        };
+        assert_eq!(lease(4, 1000), 1000);
+        assert_eq!(lease(16, 1000), 1000);
+        assert_eq!(lease(64, 1000), 3200);
+        assert_eq!(lease(64, 5000), 5000, "a longer lease of the file's own is kept");
+        assert_eq!(lease(256, 1000), 12_800);
+    }
 }

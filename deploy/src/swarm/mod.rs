@@ -1,6 +1,7 @@
 //! The distributed swarm's launcher: the run's file ([`config`]), its processes ([`process`]), the router
 //! that watches it ([`observer`]), and what it leaves behind ([`summary`], [`pictures`]); [`launch`] puts them
-//! together for `swarm run`. The end-to-end tests drive the same pieces.
+//! together for `swarm run`, and [`scale`] runs it at growing sizes (`swarm bench-scale`). The end-to-end tests
+//! drive the same pieces.
 
 pub mod config;
 pub mod launch;
@@ -8,4 +9,5 @@ pub mod observer;
 pub mod pictures;
 pub mod process;
 pub mod router;
+pub mod scale;
 pub mod summary;

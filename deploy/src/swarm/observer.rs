@@ -1,5 +1,6 @@
 //! The launcher's own Zenoh session: the run's router (every process connects to it), which also watches the
-//! coordinator's Δ messages for progress and keeps each UAV's latest frame for the final pictures.
+//! coordinator's Δ messages for progress and, once asked ([`Observer::keep_frames`]), keeps each UAV's latest
+//! frame for the final pictures.
 
 use anyhow::Context;
 use convcao_proto::config::ZenohSection;
@@ -26,7 +27,9 @@ pub struct Observer {
     pub session: zenoh::Session,
     steps: mpsc::Receiver<StepSeen>,
     frames: Arc<Mutex<BTreeMap<UavId, SensorFrame>>>,
-    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+    keeping_frames: bool,
+    /// Kept for as long as the observer lives: dropping one undeclares it.
+    subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
 }
 
 impl Observer {
@@ -54,22 +57,33 @@ impl Observer {
                 .await
                 .map_err(|e| anyhow::anyhow!("cannot subscribe to the Δ messages: {e}"))?,
         );
-        let frames: Arc<Mutex<BTreeMap<UavId, SensorFrame>>> = Arc::default();
+        let mut observer = Self { session, steps, frames: Arc::default(), keeping_frames: false, subscribers };
         if keep_frames {
-            let store = frames.clone();
-            subscribers.push(
-                session
-                    .declare_subscriber(keys.frames_all())
-                    .callback(move |s| {
-                        if let Ok(f) = decode::<SensorFrame>(&s.payload().to_bytes()) {
-                            store.lock().expect("frame store").insert(f.uav, f);
-                        }
-                    })
-                    .await
-                    .map_err(|e| anyhow::anyhow!("cannot subscribe to the frames: {e}"))?,
-            );
+            observer.keep_frames(keys).await?;
         }
-        Ok(Self { session, steps, frames, _subscribers: subscribers })
+        Ok(observer)
+    }
+
+    /// From now on, keeps each UAV's latest frame. Every frame is half a megabyte: the launcher asks only near
+    /// the end of a run, so that the router does not copy every frame of every step to it.
+    pub async fn keep_frames(&mut self, keys: &Keys) -> anyhow::Result<()> {
+        if self.keeping_frames {
+            return Ok(());
+        }
+        let store = self.frames.clone();
+        let subscriber = self
+            .session
+            .declare_subscriber(keys.frames_all())
+            .callback(move |s| {
+                if let Ok(f) = decode::<SensorFrame>(&s.payload().to_bytes()) {
+                    store.lock().expect("frame store").insert(f.uav, f);
+                }
+            })
+            .await
+            .map_err(|e| anyhow::anyhow!("cannot subscribe to the frames: {e}"))?;
+        self.subscribers.push(subscriber);
+        self.keeping_frames = true;
+        Ok(())
     }
 
     /// The next step published, waiting at most `timeout`.

@@ -22,6 +22,13 @@ pub struct Summary {
     pub coordination_overhead_ms: Percentiles,
     /// One detection (inference, decode, NMS, localisation), milliseconds.
     pub detect_ms: Percentiles,
+    /// Rendering one UAV's frame in the sim-server, milliseconds (from its `sim-summary.json`).
+    pub render_ms: Percentiles,
+    /// The rate at which this machine's cores would run this swarm if the only work were each UAV's render and
+    /// detection: cores / (n · (median render + median detection)), from this run's own medians.
+    pub ideal_steps_per_s: f64,
+    /// Cores the ideal rate counts.
+    pub cores: usize,
     /// Steps where some member's detections missed the timeout.
     pub steps_with_missing: usize,
     /// Steps at which the membership changed.
@@ -82,12 +89,31 @@ pub fn read_agent_logs(dir: &Path) -> (AgentTimings, BTreeMap<String, u64>) {
     (by_step, rejected)
 }
 
+/// The sim-server's render times from its `sim-summary.json` (empty when it wrote none).
+pub fn read_render_times(sim_summary: &Path) -> Percentiles {
+    let Ok(text) = std::fs::read_to_string(sim_summary) else { return Percentiles::default() };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { return Percentiles::default() };
+    let r = &v["render_ms"];
+    match (r["median"].as_f64(), r["p90"].as_f64(), r["frames"].as_u64()) {
+        (Some(median), Some(p90), Some(frames)) => Percentiles { median, p90, samples: frames as usize },
+        _ => Percentiles::default(),
+    }
+}
+
+/// cores / (n · (render + detect)) steps per second; 0 when a time is missing.
+pub fn ideal_steps_per_s(cores: usize, uavs: u32, render_ms: f64, detect_ms: f64) -> f64 {
+    let per_step_s = uavs as f64 * (render_ms + detect_ms) / 1e3;
+    if per_step_s > 0.0 && render_ms > 0.0 && detect_ms > 0.0 { cores as f64 / per_step_s } else { 0.0 }
+}
+
 pub fn summarise(
     records: &[StepRecord],
     agents_dir: &Path,
     run: &convcao_proto::config::RunSection,
     steps_per_s: f64,
+    render_ms: Percentiles,
 ) -> Summary {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let j: Vec<f64> = records.iter().map(|r| r.j).collect();
     let (by_step, rejected_by_agents) = read_agent_logs(agents_dir);
     // The member that reported last waited only for the coordination itself: the step's smallest latency.
@@ -105,7 +131,10 @@ pub fn summarise(
         seed: run.seed,
         steps_per_s,
         coordination_overhead_ms: Percentiles::of(overhead),
+        ideal_steps_per_s: ideal_steps_per_s(cores, run.uavs, render_ms.median, Percentiles::of(detect.clone()).median),
         detect_ms: Percentiles::of(detect),
+        render_ms,
+        cores,
         steps_with_missing: records.iter().filter(|r| !r.missing.is_empty()).count(),
         membership_changes: records
             .iter()
@@ -127,5 +156,20 @@ mod tests {
         let p = Percentiles::of(vec![5.0, 1.0, f64::NAN, 3.0, 2.0, 4.0]);
         assert_eq!((p.median, p.p90, p.samples), (3.0, 5.0, 5));
         assert_eq!(Percentiles::of(vec![]), Percentiles::default());
+    }
+
+    #[test]
+    fn the_ideal_rate_is_the_cores_over_the_swarms_render_and_detection_work() {
+        // 4 UAVs × (3 + 6) ms = 36 ms of work a step; 2 cores: 55.6 steps/s.
+        assert!((ideal_steps_per_s(2, 4, 3.0, 6.0) - 2.0 / 0.036).abs() < 1e-9);
+        assert_eq!(ideal_steps_per_s(2, 4, 0.0, 6.0), 0.0, "no render time measured: no ideal");
+        let dir = std::env::temp_dir().join(format!("convcao-render-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("sim-summary.json");
+        std::fs::write(&file, r#"{"steps": 3, "render_ms": {"median": 2.5, "p90": 4.0, "frames": 12}}"#).unwrap();
+        assert_eq!(read_render_times(&file), Percentiles { median: 2.5, p90: 4.0, samples: 12 });
+        std::fs::write(&file, "not json").unwrap();
+        assert_eq!(read_render_times(&file), Percentiles::default());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

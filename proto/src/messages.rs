@@ -3,6 +3,7 @@
 pub mod agent_to_coordinator;
 pub mod agent_to_sim;
 pub mod coordinator_to_agent;
+mod raw;
 pub mod sim_to_agent;
 pub mod sim_to_evaluator;
 

@@ -42,7 +42,9 @@ pub struct SensorFrame {
     pub step: u64,
     pub camera: CameraPose,
     pub intrinsics: Intrinsics,
+    #[serde(with = "super::raw::bytes")]
     pub rgb: Vec<u8>,
+    #[serde(with = "super::raw::f32s")]
     pub depth: Vec<f32>,
 }
 

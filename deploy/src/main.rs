@@ -232,14 +232,16 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     let options = LaunchOptions { file, out: args.out, bins, progress: !args.quiet, issue_certs };
     let summary = runtime.block_on(launch(options))?;
     println!(
-        "{} steps with {} UAVs on area #{}: J from {:.2} (first 5 steps) to {:.2} (last 50), {:.1} steps/s \
+        "{} steps with {} UAVs on area #{}: J from {:.2} (first {} steps) to {:.2} (last {}), {:.1} steps/s \
          ({:.0} % of the {:.1} that rendering and detection alone would allow on {} cores), coordination \
          overhead {:.2} ms (median)",
         summary.steps,
         summary.uavs,
         summary.area,
         summary.initial_j,
+        summary.steps.min(5),
         summary.final_j,
+        summary.steps.min(50),
         summary.steps_per_s,
         100.0 * summary.steps_per_s / summary.ideal_steps_per_s.max(1e-9),
         summary.ideal_steps_per_s,

@@ -35,20 +35,6 @@ pub fn unproject(pose: &CameraPose, k: &Intrinsics, u: f64, v: f64, range: f64) 
     Point3::new(pose.position.x + w[0], pose.position.y + w[1], pose.position.z + w[2])
 }
 
-/// Where `point` falls in the image: pixel coordinates (u, v) and its depth along the optical axis, or `None`
-/// when it is behind the camera or outside the frame. The inverse of [`unproject`].
-pub fn project(pose: &CameraPose, k: &Intrinsics, point: &Point3) -> Option<(f64, f64, f64)> {
-    let a = axes(pose);
-    let d = [point.x - pose.position.x, point.y - pose.position.y, point.z - pose.position.z];
-    let dot = |axis: &[f64; 3]| axis[0] * d[0] + axis[1] * d[1] + axis[2] * d[2];
-    let depth = dot(&a[2]);
-    if depth.is_nan() || depth <= 1e-6 {
-        return None;
-    }
-    let (u, v) = (k.cx + k.fx * dot(&a[0]) / depth, k.cy + k.fy * dot(&a[1]) / depth);
-    (u >= 0.0 && v >= 0.0 && u < k.width as f64 && v < k.height as f64).then_some((u, v, depth))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -68,11 +54,5 @@ mod tests {
         assert!(unproject(&pose, &k, 300.0, 120.0, 20.0).y < 0.0);
         let a = axes(&pose);
         assert!((a[1][2] + std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-12, "down has a downward component");
-        for (u, v, r) in [(160.0, 120.0, 19.8), (10.5, 200.5, 12.0), (310.0, 5.0, 40.0)] {
-            let (pu, pv, _) = project(&pose, &k, &unproject(&pose, &k, u, v, r)).unwrap();
-            assert!((pu - u).abs() < 1e-9 && (pv - v).abs() < 1e-9, "({u}, {v}) came back as ({pu}, {pv})");
-        }
-        assert!(project(&pose, &k, &Point3::new(-5.0, 0.0, 0.0)).is_none(), "behind");
-        assert!(project(&pose, &k, &Point3::new(14.0, 40.0, 0.0)).is_none(), "outside the frame");
     }
 }

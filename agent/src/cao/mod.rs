@@ -270,11 +270,6 @@ impl Cao {
         self.signal = signal;
     }
 
-    /// Whether the UAV is on a relocation excursion.
-    pub fn relocating(&self) -> bool {
-        matches!(self.relocation.phase, relocate::Phase::Excursion { .. })
-    }
-
     /// Lines 2–7: fits Ĵ_i, draws m candidates around `current` = x_i(k), and returns the best valid one —
     /// unless the relocation rule sends the UAV elsewhere. With redundancy on, the best is that of
     /// Ĵ_i − the redundancy penalty.
@@ -335,14 +330,7 @@ impl Cao {
     pub fn decide_uniformly(&mut self, current: MonitorPose, constraints: &Constraints<'_>) -> Decision {
         let drawn = self.draw(current, constraints, self.params.candidates);
         let pick = (!drawn.valid.is_empty()).then(|| drawn.valid[self.rng.random_range(0..drawn.valid.len())]);
-        Decision {
-            target: pick.unwrap_or(current),
-            held: pick.is_none(),
-            predicted: f64::NAN,
-            alpha: drawn.alpha,
-            valid: drawn.valid.len(),
-            rejected: drawn.rejected,
-        }
+        drawn.without_estimate(pick, current)
     }
 
     /// `count` perturbations of `current` at this step's α(k), the valid ones kept (for a search that chooses
@@ -362,14 +350,7 @@ impl Cao {
         const TURN_WEIGHT_M_PER_RAD: f64 = 5.0;
         let drawn = self.draw_at(self.params.alpha.alpha(0), current, constraints, self.params.candidates);
         let pick = relocate::toward(destination, &drawn.valid, TURN_WEIGHT_M_PER_RAD);
-        Decision {
-            target: pick.unwrap_or(current),
-            held: pick.is_none(),
-            predicted: f64::NAN,
-            alpha: drawn.alpha,
-            valid: drawn.valid.len(),
-            rejected: drawn.rejected,
-        }
+        drawn.without_estimate(pick, current)
     }
 
     /// Lines 4–5: draws `count` perturbations at α(k) (then k advances) and sorts them by the constraints.
@@ -404,6 +385,20 @@ struct Drawn {
     alpha: f64,
     valid: Vec<MonitorPose>,
     rejected: Vec<(Violation, usize)>,
+}
+
+impl Drawn {
+    /// The decision for `pick`, chosen without the estimator (`None`: hold at `current`).
+    fn without_estimate(self, pick: Option<MonitorPose>, current: MonitorPose) -> Decision {
+        Decision {
+            target: pick.unwrap_or(current),
+            held: pick.is_none(),
+            predicted: f64::NAN,
+            alpha: self.alpha,
+            valid: self.valid.len(),
+            rejected: self.rejected,
+        }
+    }
 }
 
 #[cfg(test)]

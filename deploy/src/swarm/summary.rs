@@ -121,7 +121,7 @@ pub fn summarise(
         .values()
         .filter_map(|v| v.iter().map(|(l, _)| *l).filter(|l| l.is_finite()).min_by(f64::total_cmp))
         .collect();
-    let detect: Vec<f64> = by_step.values().flatten().map(|(_, d)| *d).collect();
+    let detect_ms = Percentiles::of(by_step.values().flatten().map(|(_, d)| *d).collect());
     Summary {
         final_j: mean(&j[j.len().saturating_sub(50)..]),
         initial_j: mean(&j[..j.len().min(5)]),
@@ -131,8 +131,8 @@ pub fn summarise(
         seed: run.seed,
         steps_per_s,
         coordination_overhead_ms: Percentiles::of(overhead),
-        ideal_steps_per_s: ideal_steps_per_s(cores, run.uavs, render_ms.median, Percentiles::of(detect.clone()).median),
-        detect_ms: Percentiles::of(detect),
+        ideal_steps_per_s: ideal_steps_per_s(cores, run.uavs, render_ms.median, detect_ms.median),
+        detect_ms,
         render_ms,
         cores,
         steps_with_missing: records.iter().filter(|r| !r.missing.is_empty()).count(),

@@ -19,4 +19,4 @@ pub mod node;
 pub use cao::{Cao, CaoParams, Decision};
 pub use config::AgentFile;
 pub use constraints::{ConstraintConfig, Constraints, ObstacleMap, Violation};
-pub use node::{AgentNode, FrameOutcome, Steering, StepLine};
+pub use node::{AgentNode, AgentTimes, FrameOutcome, Steering, StepLine};

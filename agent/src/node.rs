@@ -40,6 +40,20 @@ pub struct StepLine {
     pub held: bool,
     pub target: MonitorPose,
     pub rejected: BTreeMap<String, u64>,
+    /// When the frame came, the report went, Δ came and the command went (wall clock, µs; filled in by the
+    /// shell that keeps the clock, absent in-process): the agent's side of the step's timeline.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub timeline: Option<AgentTimes>,
+}
+
+/// The agent's moments of one step, microseconds since the Unix epoch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+pub struct AgentTimes {
+    pub frame_us: u64,
+    pub report_us: u64,
+    /// `None` when Δ did not come (the step was abandoned or timed out).
+    pub delta_us: Option<u64>,
+    pub command_us: Option<u64>,
 }
 
 /// What a frame led to.
@@ -326,6 +340,7 @@ impl<D: Detector> AgentNode<D> {
             held,
             target,
             rejected: self.refusals.counts.clone(),
+            timeline: None,
         }
     }
 

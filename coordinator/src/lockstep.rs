@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 use tracing::{info, warn};
 
 /// Reports accepted ahead of the step being collected: an agent is at most a step ahead of the coordinator.
-const AHEAD_STEPS: u64 = 1;
+pub const AHEAD_STEPS: u64 = 1;
 /// Most detections one report may hold (a real frame has tens; the wire format allows more).
 pub const MAX_REPORT_DETECTIONS: usize = 128;
 /// Most detections of one class one report may put in one cell of the matching radius: a crowd at a bus stop
@@ -141,15 +141,19 @@ impl Lockstep {
         self.membership.on_sample(key, up, &mut self.refusals);
     }
 
-    /// A detection report from the key it came on.
-    pub fn on_report(&mut self, key: &str, bytes: &[u8]) {
-        let Ok(uav) = self.keys.uav_of(key) else { return self.refusals.refuse("detections", key, "foreign_key") };
-        let Some(report) = self.decode::<DetectionReport>("detections", key, bytes) else { return };
-        self.report(uav, report, key);
+    /// A detection report from the key it came on; the UAV and step it was stored for.
+    pub fn on_report(&mut self, key: &str, bytes: &[u8]) -> Option<(UavId, u64)> {
+        let Ok(uav) = self.keys.uav_of(key) else {
+            self.refusals.refuse("detections", key, "foreign_key");
+            return None;
+        };
+        let report = self.decode::<DetectionReport>("detections", key, bytes)?;
+        self.report(uav, report, key)
     }
 
-    /// A decoded report that came from UAV `uav`'s key (`key`, for the refusal's log line).
-    pub fn report(&mut self, uav: UavId, report: DetectionReport, key: &str) {
+    /// A decoded report that came from UAV `uav`'s key (`key`, for the refusal's log line); the UAV and step it
+    /// was stored for, `None` when it was refused.
+    pub fn report(&mut self, uav: UavId, report: DetectionReport, key: &str) -> Option<(UavId, u64)> {
         // Only what a member sends for the open step or the next is stored, within per-step bounds.
         let stored = self.reports.get(&report.step);
         let stored_detections = stored.map_or(0, |r| r.values().map(|r| r.detections.len()).sum::<usize>());
@@ -170,10 +174,12 @@ impl Lockstep {
         } else if stored_detections + report.detections.len() > MAX_STEP_DETECTIONS {
             "step_full"
         } else {
-            self.reports.entry(report.step).or_default().insert(uav, report);
-            return;
+            let step = report.step;
+            self.reports.entry(step).or_default().insert(uav, report);
+            return Some((uav, step));
         };
         self.refusals.refuse("detections", key, reason);
+        None
     }
 
     /// A tick of the sim-server. Opens its step; when the sim moved on before the open step was complete,
@@ -265,6 +271,7 @@ impl Lockstep {
             rejected: self.refusals.counts.clone(),
             resumed: std::mem::take(&mut self.resumed),
             sim_restarted: std::mem::take(&mut self.sim_restarted),
+            timeline: None,
         };
         let message = StepContributions {
             step,
@@ -380,11 +387,13 @@ mod tests {
         l.on_report(&k.detections(UavId(0)), &report(0, 2, 0.0)); // a past step
         l.on_report(&k.detections(UavId(0)), &report(0, u64::MAX, 0.0)); // far ahead, no overflow
         l.on_report("convcao/other/uav/0/detections", &report(0, 3, 0.0));
-        l.on_report(&k.detections(UavId(0)), b"nonsense");
+        assert_eq!(l.on_report(&k.detections(UavId(0)), b"nonsense"), None);
         l.on_report(&k.detections(UavId(7)), &report(7, 3, 0.0)); // not a member
         l.on_report(&k.detections(UavId(0)), &report(0, 5, 0.0)); // two steps ahead
-        l.on_report(&k.detections(UavId(1)), &report(1, 4, 0.0)); // the next step: kept
-        l.on_report(&k.detections(UavId(1)), &report(1, 4, 1.0)); // twice
+        let kept = l.on_report(&k.detections(UavId(1)), &report(1, 4, 0.0)); // the next step: kept
+        assert_eq!(kept, Some((UavId(1), 4)), "a stored report names its UAV and step");
+        let twice = l.on_report(&k.detections(UavId(1)), &report(1, 4, 1.0));
+        assert_eq!(twice, None, "a refused report is not stored");
         let mut crowd = decode::<DetectionReport>(&report(0, 3, 0.0)).unwrap();
         crowd.detections = (0..MAX_REPORT_DETECTIONS + 1)
             .map(|i| Detection { point: Point3::new(i as f64 * 3.0, 0.0, 0.7), ..crowd.detections[0] })

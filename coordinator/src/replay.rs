@@ -113,6 +113,7 @@ mod tests {
                     rejected: Default::default(),
                     resumed: false,
                     sim_restarted: false,
+                    timeline: None,
                 }
             })
             .collect()

@@ -90,6 +90,19 @@ pub struct StepRecord {
     /// Set on the first step after the sim-server restarted (its steps count from 0 again).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub sim_restarted: bool,
+    /// When each member's report came and when the step was scored, by the coordinator's clock (absent from
+    /// a replay and from the in-process experiments): the coordinator's side of the step's timeline.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timeline: Option<ScoredTimes>,
+}
+
+/// The coordinator's moments of one step, microseconds since the Unix epoch.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ScoredTimes {
+    /// `(uav, when its report came)`, for the members whose report was scored.
+    pub reports_us: Vec<(UavId, u64)>,
+    /// Scoring done, just before the record is written and Δ(k) published.
+    pub scored_us: u64,
 }
 
 /// The `[runlog]` section of the run's file.
@@ -264,6 +277,10 @@ mod tests {
             rejected: BTreeMap::from([("detections:bad_magic".into(), 2)]),
             resumed: false,
             sim_restarted: false,
+            timeline: Some(ScoredTimes {
+                reports_us: vec![(UavId(0), 1_765_000_000_000_123)],
+                scored_us: 1_765_000_000_000_456,
+            }),
         }
     }
 

@@ -3,11 +3,12 @@
 
 use crate::counterfactual::ContributionConfig;
 use crate::lockstep::{Lockstep, Scored};
-use crate::runlog::{RunLog, RunLogError, RunLogSection, run_id_for};
+use crate::runlog::{RunLog, RunLogError, RunLogSection, ScoredTimes, run_id_for};
 use convcao_proto::keys::{Keys, Role, RunName};
 use convcao_proto::messages::DetectionReport;
-use convcao_proto::process::{Inbox, forward_liveliness, forward_samples};
-use convcao_proto::{Message, encode};
+use convcao_proto::process::{Inbox, forward_liveliness, forward_samples, wall_clock_us};
+use convcao_proto::{Message, UavId, encode};
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
@@ -71,6 +72,8 @@ pub async fn run(
         .await
         .map_err(|e| CoordinatorError::Zenoh(e.to_string()))?;
     tokio::pin!(stop);
+    // When each stored report came, by (UAV, step): the step's timeline in the run log.
+    let mut arrivals: BTreeMap<(UavId, u64), u64> = BTreeMap::new();
 
     loop {
         let deadline = lockstep.deadline(config.detections_timeout);
@@ -91,14 +94,19 @@ pub async fn run(
                 inbox.drain_drops(lockstep.refusals_mut());
                 match event {
                     Event::Tick(key, bytes) => lockstep.on_tick(&key, &bytes, Instant::now()),
-                    Event::Report(key, bytes) => { lockstep.on_report(&key, &bytes); Ok(None) }
+                    Event::Report(key, bytes) => {
+                        if let Some(at) = lockstep.on_report(&key, &bytes) {
+                            arrivals.insert(at, wall_clock_us());
+                        }
+                        Ok(None)
+                    }
                     Event::Alive(key, up) => { lockstep.on_liveliness(&key, up); Ok(None) }
                 }
             }
         };
-        finish(scored, &mut log, session, &keys).await?;
+        finish(scored, &mut arrivals, &mut log, session, &keys).await?;
         if lockstep.ready() {
-            finish(lockstep.score(Instant::now()), &mut log, session, &keys).await?;
+            finish(lockstep.score(Instant::now()), &mut arrivals, &mut log, session, &keys).await?;
         }
         if lockstep.done() {
             info!(steps = config.steps, "every step scored");
@@ -113,14 +121,15 @@ pub fn fresh_run_id(run: &RunName) -> String {
     format!("{}-{secs}-{:x}", run.as_str(), std::process::id())
 }
 
-/// Logs a scored step, then publishes its Δ.
+/// Logs a scored step (with when its reports came, taken from `arrivals`), then publishes its Δ.
 async fn finish(
     scored: Result<Option<Scored>, crate::score::ScoreError>,
+    arrivals: &mut BTreeMap<(UavId, u64), u64>,
     log: &mut RunLog,
     session: &zenoh::Session,
     keys: &Keys,
 ) -> Result<(), CoordinatorError> {
-    let Scored { record, message } = match scored {
+    let Scored { mut record, message } = match scored {
         Ok(Some(s)) => s,
         Ok(None) => return Ok(()),
         // The configuration and every report were validated: a failure here is a bug, not bad input.
@@ -129,6 +138,10 @@ async fn finish(
             return Ok(());
         }
     };
+    let reports_us = record.uavs.iter().filter_map(|u| Some((u.uav, arrivals.get(&(u.uav, record.step)).copied()?)));
+    record.timeline = Some(ScoredTimes { reports_us: reports_us.collect(), scored_us: wall_clock_us() });
+    // What is kept is bounded like the reports themselves: only the next steps' (a restarted sim counts from 0).
+    arrivals.retain(|&(_, step), _| step > record.step && step <= record.step + 1 + crate::lockstep::AHEAD_STEPS);
     log.append(&record)?;
     convcao_proto::net::publish(session, keys.contributions(), encode(&message))
         .await

@@ -15,6 +15,7 @@ pub mod config;
 pub mod dataset;
 pub mod dynamics;
 pub mod font;
+pub mod frames;
 pub mod image_io;
 pub mod lockstep;
 pub mod map;

@@ -2,11 +2,12 @@
 //! agents' liveliness), each step's states, frames, ground truth and tick published in that order. The world
 //! advances only when every live UAV has a command for the step, or the step timeout passes.
 
+use crate::frames::render_frames;
 use crate::lockstep::{Lockstep, WorldConfig};
 use convcao_proto::keys::{Keys, Role, RunName};
 use convcao_proto::messages::{PoseCommand, SpawnRequest};
 use convcao_proto::net::publish;
-use convcao_proto::process::{Inbox, forward_liveliness, forward_samples};
+use convcao_proto::process::{Inbox, forward_liveliness, forward_samples, wall_clock_us};
 use convcao_proto::{Message, Refusals, UavId, encode};
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
@@ -30,6 +31,10 @@ pub struct ServerConfig {
     /// With no live UAV, wait this long for one, then fail.
     pub empty_timeout: Duration,
     pub publish_truth: bool,
+    /// Append each step's timeline here ([`StepTimes`], one JSON line per step).
+    pub timeline: Option<std::path::PathBuf>,
+    /// Threads that render a step's frames ([`crate::frames::default_threads`]: every core).
+    pub render_threads: usize,
 }
 
 /// What a run of the server did.
@@ -70,6 +75,21 @@ impl RenderTimes {
     }
 }
 
+/// The sim-server's moments of one step (wall clock, µs since the Unix epoch): with the agents' and the
+/// coordinator's, the step's timeline (`swarm bench-scale` turns them into the time per phase).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StepTimes {
+    pub step: u64,
+    /// The step's publishing began (states, then frames).
+    pub started_us: u64,
+    /// `(uav, render ms, when its frame was published)`, in the order they were published.
+    pub frames: Vec<(UavId, f64, u64)>,
+    /// `(uav, when its command came)`, in the order they came.
+    pub commands: Vec<(UavId, u64)>,
+    /// The world advanced to the next step.
+    pub advanced_us: u64,
+}
+
 /// Why the server stopped before its last step.
 #[derive(Debug, thiserror::Error)]
 pub enum ServeError {
@@ -108,6 +128,12 @@ pub async fn serve(
         .await
         .map_err(|e| anyhow::anyhow!("cannot declare the liveliness token: {e}"))?;
 
+    let mut timeline = match &config.timeline {
+        Some(path) => {
+            Some(std::fs::File::create(path).map_err(|e| anyhow::anyhow!("cannot create {}: {e}", path.display()))?)
+        }
+        None => None,
+    };
     let mut sim = Lockstep::new(config.world.clone(), keys.clone());
     sim.silent_after = config.silent_steps;
     let mut summary = ServerSummary::default();
@@ -176,8 +202,12 @@ pub async fn serve(
         }
         let live = sim.live();
         let paced = tokio::time::Instant::now() + Duration::from_millis(config.world.world.step_period_ms);
-        let rendered = publish_step(session, &keys, &sim, &sim.alive(), &live, config.publish_truth).await?;
-        summary.render_samples.extend(rendered);
+        let started_us = wall_clock_us();
+        let frames =
+            publish_step(session, &keys, &sim, (&sim.alive(), &live), config.render_threads, config.publish_truth)
+                .await?;
+        summary.render_samples.extend(frames.iter().map(|f| f.1));
+        let mut times = StepTimes { step: sim.world.step, started_us, frames, commands: Vec::new(), advanced_us: 0 };
         // Wait for every live UAV's command for this step, or the timeout.
         let deadline = tokio::time::Instant::now() + config.step_timeout;
         let mut waiting: BTreeSet<UavId> = live.iter().copied().collect();
@@ -193,6 +223,7 @@ pub async fn serve(
                 event = inbox.recv() => match event {
                     Some(e) => {
                         if let Some(id) = handle(&mut sim, &inbox, e) {
+                            times.commands.push((id, wall_clock_us()));
                             waiting.remove(&id);
                         }
                         waiting.retain(|id| sim.is_alive(id));
@@ -205,12 +236,20 @@ pub async fn serve(
             _ = &mut stop => return Ok(finish(&sim, summary)),
             _ = tokio::time::sleep_until(paced) => {}
         }
+        times.advanced_us = wall_clock_us();
         summary.collisions += sim.advance();
         summary.steps = sim.world.step;
+        if let Some(file) = &mut timeline {
+            let line = serde_json::to_string(&times).expect("step times serialise") + "\n";
+            if let Err(e) = std::io::Write::write_all(file, line.as_bytes()) {
+                warn!("step timeline: {e}");
+            }
+        }
         if config.max_steps.is_some_and(|m| sim.world.step >= m) {
             // Publish the final state so agents see the last tick, then stop.
             let live = sim.live();
-            publish_step(session, &keys, &sim, &sim.alive(), &live, config.publish_truth).await?;
+            publish_step(session, &keys, &sim, (&sim.alive(), &live), config.render_threads, config.publish_truth)
+                .await?;
             info!(steps = sim.world.step, "reached the last step");
             // The last frames tell the agents the run is over; closing the session at once can drop them on
             // their way (seen on TLS links), and an agent would then wait for a step that never comes.
@@ -220,30 +259,52 @@ pub async fn serve(
     }
 }
 
-/// Every UAV's state, the frames of the UAVs whose agents are alive (each published as soon as it is rendered,
-/// so the first agent starts while the others' frames render), the ground truth, then the tick for the `live`
-/// UAVs of the lockstep. Returns each frame's render time, milliseconds.
+/// Every UAV's state, the frames of the UAVs whose agents are alive (rendered on `render_threads` threads, each
+/// published as soon as it is ready, so the first agents detect while the others' frames render), the ground
+/// truth, then the tick for the `live` UAVs of the lockstep. Returns each frame's `(uav, render ms, when it was
+/// published)`.
 async fn publish_step(
     session: &zenoh::Session,
     keys: &Keys,
     sim: &Lockstep,
-    alive: &[UavId],
-    live: &[UavId],
+    (alive, live): (&[UavId], &[UavId]),
+    render_threads: usize,
     with_truth: bool,
-) -> anyhow::Result<Vec<f64>> {
-    let mut rendered = Vec::with_capacity(alive.len());
+) -> anyhow::Result<Vec<(UavId, f64, u64)>> {
     let z = |e: zenoh::Error| anyhow::anyhow!("cannot publish: {e}");
     let objects = sim.world.traffic.objects();
     for &id in sim.world.uavs.keys() {
         if let Some(state) = sim.state_of(id) {
             publish(session, keys.state(id), encode(&state)).await.map_err(z)?;
         }
-        let started = std::time::Instant::now();
-        if alive.contains(&id)
-            && let Some(frame) = sim.frame_of(id, &objects)
-        {
-            rendered.push(started.elapsed().as_secs_f64() * 1e3);
-            publish(session, keys.frame(id), encode(&frame)).await.map_err(z)?;
+    }
+    let framed: Vec<UavId> = sim.world.uavs.keys().copied().filter(|id| alive.contains(id)).collect();
+    let mut rendered = Vec::with_capacity(framed.len());
+    let multi_thread = tokio::runtime::Handle::current().runtime_flavor() == tokio::runtime::RuntimeFlavor::MultiThread;
+    if multi_thread && render_threads > 1 {
+        // The render threads are plain threads borrowing the world: this worker blocks on them and publishes
+        // each frame through the runtime as it comes.
+        let handle = tokio::runtime::Handle::current();
+        let mut failed = None;
+        tokio::task::block_in_place(|| {
+            render_frames(sim, &framed, &objects, render_threads, |frame| {
+                if failed.is_none() {
+                    failed = handle.block_on(publish(session, keys.frame(frame.uav), frame.bytes)).err();
+                }
+                rendered.push((frame.uav, frame.render_ms, wall_clock_us()));
+            })
+        });
+        if let Some(e) = failed {
+            return Err(z(e));
+        }
+    } else {
+        for &id in &framed {
+            let mut one = None;
+            render_frames(sim, &[id], &objects, 1, |frame| one = Some(frame));
+            if let Some(frame) = one {
+                publish(session, keys.frame(id), frame.bytes).await.map_err(z)?;
+                rendered.push((id, frame.render_ms, wall_clock_us()));
+            }
         }
     }
     if with_truth {

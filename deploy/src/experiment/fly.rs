@@ -84,7 +84,10 @@ pub fn fly(file: &SwarmFile, policy: Policy, detector: &SharedDetector) -> anyho
             let uav = node.uav();
             let frame = sim.frame_of(uav, &objects).context("a UAV of the run is not in the world")?;
             match node.on_frame(&frame) {
-                FrameOutcome::Report(report) => coordinator.report(uav, report, &keys.detections(uav)),
+                // A refused report is counted in the coordinator's refusals, as over Zenoh.
+                FrameOutcome::Report(report) => {
+                    coordinator.report(uav, report, &keys.detections(uav));
+                }
                 other => bail!("{uav} did not report its frame: {other:?}"),
             }
         }

@@ -130,7 +130,12 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
         _ => 0.0,
     };
     let render = super::summary::read_render_times(&out.join("sim-summary.json"));
-    let summary = summarise(&records, &out.join("agents"), &file.run, steps_per_s, render);
+    let phases = super::phases::phases(
+        &super::phases::read_sim_timeline(&out.join("sim-steps.jsonl")),
+        &records,
+        &super::phases::read_agent_timings(&out.join("agents")),
+    );
+    let summary = summarise(&records, &out.join("agents"), &file.run, steps_per_s, render, phases);
     let json = serde_json::to_string_pretty(&summary)?;
     std::fs::write(out.join("summary.json"), json + "\n").context("cannot write summary.json")?;
     draw_pictures(&file, &out, &records, &frames).context("cannot draw the run's pictures")?;

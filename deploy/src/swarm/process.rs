@@ -86,7 +86,16 @@ impl Processes {
 
     pub fn start_sim(&mut self) -> std::io::Result<()> {
         let summary = self.dir.join("sim-summary.json").display().to_string();
-        let args = vec!["run".into(), "--config".into(), self.config_arg(), "--summary".into(), summary];
+        let timeline = self.dir.join("sim-steps.jsonl").display().to_string();
+        let args = vec![
+            "run".into(),
+            "--config".into(),
+            self.config_arg(),
+            "--summary".into(),
+            summary,
+            "--timeline".into(),
+            timeline,
+        ];
         self.spawn("sim-server", &self.bins.sim.clone(), &args)
     }
 

@@ -29,6 +29,8 @@ pub struct Summary {
     pub ideal_steps_per_s: f64,
     /// Cores the ideal rate counts.
     pub cores: usize,
+    /// Where a step's time goes, from the three kinds of process's timelines ([`super::phases`]).
+    pub phases_ms: super::phases::Phases,
     /// Steps where some member's detections missed the timeout.
     pub steps_with_missing: usize,
     /// Steps at which the membership changed.
@@ -112,6 +114,7 @@ pub fn summarise(
     run: &convcao_proto::config::RunSection,
     steps_per_s: f64,
     render_ms: Percentiles,
+    phases_ms: super::phases::Phases,
 ) -> Summary {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let j: Vec<f64> = records.iter().map(|r| r.j).collect();
@@ -135,6 +138,7 @@ pub fn summarise(
         detect_ms,
         render_ms,
         cores,
+        phases_ms,
         steps_with_missing: records.iter().filter(|r| !r.missing.is_empty()).count(),
         membership_changes: records
             .iter()

@@ -51,6 +51,13 @@ pub fn runtime(workers: usize) -> anyhow::Result<tokio::runtime::Runtime> {
         .context("cannot start the async runtime")
 }
 
+/// Microseconds since the Unix epoch: the one clock every process of a host shares, for the step timelines
+/// the logs carry (a step's phases are differences of these taken in different processes; across hosts they
+/// are only as good as the hosts' clock synchronisation).
+pub fn wall_clock_us() -> u64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_micros() as u64)
+}
+
 /// A process's view of the run's TOML file: the shared sections plus its own, each checked by [`validate`].
 ///
 /// [`validate`]: RunFile::validate

@@ -18,6 +18,10 @@ pub struct RunArgs {
     /// Also write the summary JSON here.
     #[arg(long)]
     summary: Option<PathBuf>,
+    /// Append each step's timeline here, one JSON line per step: when it began, each frame's render time and
+    /// publication, each command's arrival (wall clock, µs).
+    #[arg(long)]
+    timeline: Option<PathBuf>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -78,6 +82,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         silent_steps: t.silent_steps,
         empty_timeout: Duration::from_millis(t.empty_ms),
         publish_truth: false,
+        timeline: args.timeline.clone(),
+        render_threads: convcao_sim::frames::default_threads(),
     };
     let net = convcao_proto::net::NetConfig::client_of(&file.common.zenoh, convcao_proto::security::Identity::Sim);
     serve_and_report(config, net.zenoh()?, args.summary.as_ref())
@@ -100,6 +106,8 @@ pub fn serve(args: &ServeArgs) -> anyhow::Result<()> {
         silent_steps: args.silent_steps,
         empty_timeout: Duration::from_millis(args.empty_timeout_ms),
         publish_truth: !args.no_truth,
+        timeline: None,
+        render_threads: convcao_sim::frames::default_threads(),
     };
     serve_and_report(config, args.net.config(convcao_proto::security::Identity::Sim)?.zenoh()?, args.summary.as_ref())
 }

@@ -32,8 +32,10 @@ pub struct StepLine {
     pub step: u64,
     pub pose: MonitorPose,
     pub detections: usize,
-    /// Detection time, milliseconds (filled in by whoever keeps the clock).
+    /// Detection time, milliseconds (filled in by whoever keeps the clock): wall time, and the CPU time of the
+    /// thread that detected.
     pub detect_ms: f64,
+    pub detect_cpu_ms: f64,
     /// From publishing the detections to receiving Δ(k), milliseconds; `None` when Δ did not come.
     pub delta_latency_ms: Option<f64>,
     pub delta: Option<f64>,
@@ -54,6 +56,9 @@ pub struct AgentTimes {
     /// `None` when Δ did not come (the step was abandoned or timed out).
     pub delta_us: Option<u64>,
     pub command_us: Option<u64>,
+    /// Sizes on the wire of the report and the command (0 when none was sent).
+    pub report_bytes: usize,
+    pub command_bytes: usize,
 }
 
 /// What a frame led to.
@@ -335,6 +340,7 @@ impl<D: Detector> AgentNode<D> {
             pose: open.pose,
             detections: open.detections,
             detect_ms: 0.0,
+            detect_cpu_ms: 0.0,
             delta_latency_ms: None,
             delta,
             held,

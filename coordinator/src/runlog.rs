@@ -103,6 +103,8 @@ pub struct ScoredTimes {
     pub reports_us: Vec<(UavId, u64)>,
     /// Scoring done, just before the record is written and Δ(k) published.
     pub scored_us: u64,
+    /// Δ(k)'s size on the wire (one message, to every member).
+    pub delta_bytes: usize,
 }
 
 /// The `[runlog]` section of the run's file.
@@ -280,6 +282,7 @@ mod tests {
             timeline: Some(ScoredTimes {
                 reports_us: vec![(UavId(0), 1_765_000_000_000_123)],
                 scored_us: 1_765_000_000_000_456,
+                delta_bytes: 96,
             }),
         }
     }

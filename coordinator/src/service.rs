@@ -139,11 +139,13 @@ async fn finish(
         }
     };
     let reports_us = record.uavs.iter().filter_map(|u| Some((u.uav, arrivals.get(&(u.uav, record.step)).copied()?)));
-    record.timeline = Some(ScoredTimes { reports_us: reports_us.collect(), scored_us: wall_clock_us() });
+    let message = encode(&message);
+    let (reports_us, scored_us, delta_bytes) = (reports_us.collect(), wall_clock_us(), message.len());
+    record.timeline = Some(ScoredTimes { reports_us, scored_us, delta_bytes });
     // What is kept is bounded like the reports themselves: only the next steps' (a restarted sim counts from 0).
     arrivals.retain(|&(_, step), _| step > record.step && step <= record.step + 1 + crate::lockstep::AHEAD_STEPS);
     log.append(&record)?;
-    convcao_proto::net::publish(session, keys.contributions(), encode(&message))
+    convcao_proto::net::publish(session, keys.contributions(), message)
         .await
         .map_err(|e| CoordinatorError::Zenoh(e.to_string()))
 }

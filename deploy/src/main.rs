@@ -5,7 +5,7 @@ use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use convcao_deploy::eval_detector::{self, EvalArgs};
 use convcao_deploy::swarm::config::SwarmFile;
-use convcao_deploy::swarm::launch::{LaunchOptions, launch};
+use convcao_deploy::swarm::launch::{Grow, LaunchOptions, launch};
 use convcao_deploy::swarm::process::Binaries;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -101,6 +101,12 @@ struct RunArgs {
     /// No progress bar (for logs and CI)
     #[arg(long)]
     quiet: bool,
+    /// Grow the swarm mid-run: launch this many more agents (ids after the run's own) …
+    #[arg(long, requires = "add_at_step", value_parser = clap::value_parser!(u32).range(1..=255))]
+    add_uavs: Option<u32>,
+    /// … once this step is scored
+    #[arg(long, requires = "add_uavs")]
+    add_at_step: Option<u64>,
 }
 
 #[derive(Args)]
@@ -229,7 +235,8 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     };
     let out = args.out.clone();
     let runtime = convcao_proto::process::runtime(2)?;
-    let options = LaunchOptions { file, out: args.out, bins, progress: !args.quiet, issue_certs };
+    let grow = args.add_uavs.zip(args.add_at_step).map(|(uavs, at_step)| Grow { uavs, at_step });
+    let options = LaunchOptions { file, out: args.out, bins, progress: !args.quiet, issue_certs, grow };
     let summary = runtime.block_on(launch(options))?;
     println!(
         "{} steps with {} UAVs on area #{}: J from {:.2} (first {} steps) to {:.2} (last {}), {:.1} steps/s \

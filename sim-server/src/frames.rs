@@ -7,6 +7,7 @@
 
 use crate::lockstep::Lockstep;
 use crate::traffic::Object;
+use convcao_proto::process::thread_cpu_ms;
 use convcao_proto::{UavId, encode};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
@@ -16,8 +17,9 @@ use std::time::Instant;
 pub struct Rendered {
     pub uav: UavId,
     pub bytes: Vec<u8>,
-    /// Rendering it (RGB and depth), milliseconds of its thread's time.
+    /// Rendering it (RGB and depth), milliseconds: wall time, and the CPU time of its thread.
     pub render_ms: f64,
+    pub render_cpu_ms: f64,
 }
 
 /// Renders the frames of `uavs` (those in the world) on up to `threads` threads and calls `deliver` on the
@@ -31,10 +33,10 @@ pub fn render_frames(
     mut deliver: impl FnMut(Rendered),
 ) {
     let render = |uav: UavId| {
-        let started = Instant::now();
+        let (started, cpu) = (Instant::now(), thread_cpu_ms());
         let frame = sim.frame_of(uav, objects)?;
-        let render_ms = started.elapsed().as_secs_f64() * 1e3;
-        Some(Rendered { uav, bytes: encode(&frame), render_ms })
+        let (render_ms, render_cpu_ms) = (started.elapsed().as_secs_f64() * 1e3, thread_cpu_ms() - cpu);
+        Some(Rendered { uav, bytes: encode(&frame), render_ms, render_cpu_ms })
     };
     let threads = threads.clamp(1, uavs.len().max(1));
     if threads == 1 {
@@ -109,7 +111,7 @@ mod tests {
         assert_eq!(many.len(), 5);
         for (a, b) in one.iter().zip(&many) {
             assert_eq!((a.uav, &a.bytes), (b.uav, &b.bytes), "a frame does not depend on its thread");
-            assert!(b.render_ms > 0.0);
+            assert!(b.render_ms > 0.0 && b.render_cpu_ms > 0.0);
         }
         let mut none = 0;
         render_frames(&sim, &[UavId(99)], &objects, 4, |_| none += 1);

@@ -2,7 +2,7 @@
 //! agents' liveliness), each step's states, frames, ground truth and tick published in that order. The world
 //! advances only when every live UAV has a command for the step, or the step timeout passes.
 
-use crate::frames::render_frames;
+use crate::frames::{Rendered, render_frames};
 use crate::lockstep::{Lockstep, WorldConfig};
 use convcao_proto::keys::{Keys, Role, RunName};
 use convcao_proto::messages::{PoseCommand, SpawnRequest};
@@ -51,8 +51,12 @@ pub struct ServerSummary {
     pub silenced: u64,
     /// Rendering one UAV's frame (RGB and depth), milliseconds of this process's time.
     pub render_ms: RenderTimes,
+    /// The same, in CPU time of the rendering thread.
+    pub render_cpu_ms: RenderTimes,
     #[serde(skip)]
     render_samples: Vec<f64>,
+    #[serde(skip)]
+    render_cpu_samples: Vec<f64>,
 }
 
 /// The median and 90th percentile of the frames' render times.
@@ -82,12 +86,40 @@ pub struct StepTimes {
     pub step: u64,
     /// The step's publishing began (states, then frames).
     pub started_us: u64,
-    /// `(uav, render ms, when its frame was published)`, in the order they were published.
-    pub frames: Vec<(UavId, f64, u64)>,
+    /// The frames, in the order they were published.
+    pub frames: Vec<FrameTimes>,
     /// `(uav, when its command came)`, in the order they came.
     pub commands: Vec<(UavId, u64)>,
     /// The world advanced to the next step.
     pub advanced_us: u64,
+    /// Bytes published besides the frames: every UAV's state, and the tick.
+    pub state_bytes: usize,
+    pub tick_bytes: usize,
+}
+
+/// One frame of a step's timeline.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FrameTimes {
+    pub uav: UavId,
+    /// Rendering it, milliseconds: wall time and its thread's CPU time.
+    pub render_ms: f64,
+    pub render_cpu_ms: f64,
+    pub published_us: u64,
+    /// Its size on the wire.
+    pub bytes: usize,
+}
+
+impl FrameTimes {
+    /// A rendered frame's times, not yet published.
+    fn of(frame: &Rendered) -> Self {
+        Self {
+            uav: frame.uav,
+            render_ms: frame.render_ms,
+            render_cpu_ms: frame.render_cpu_ms,
+            published_us: 0,
+            bytes: frame.bytes.len(),
+        }
+    }
 }
 
 /// Why the server stopped before its last step.
@@ -142,6 +174,7 @@ pub async fn serve(
         summary.spawned = sim.spawned;
         summary.silenced = sim.silenced;
         summary.render_ms = RenderTimes::of(&summary.render_samples);
+        summary.render_cpu_ms = RenderTimes::of(&summary.render_cpu_samples);
         summary
     };
     // One event into the lockstep; the UAV whose command for this step it was.
@@ -202,12 +235,11 @@ pub async fn serve(
         }
         let live = sim.live();
         let paced = tokio::time::Instant::now() + Duration::from_millis(config.world.world.step_period_ms);
-        let started_us = wall_clock_us();
-        let frames =
+        let mut times =
             publish_step(session, &keys, &sim, (&sim.alive(), &live), config.render_threads, config.publish_truth)
                 .await?;
-        summary.render_samples.extend(frames.iter().map(|f| f.1));
-        let mut times = StepTimes { step: sim.world.step, started_us, frames, commands: Vec::new(), advanced_us: 0 };
+        summary.render_samples.extend(times.frames.iter().map(|f| f.render_ms));
+        summary.render_cpu_samples.extend(times.frames.iter().map(|f| f.render_cpu_ms));
         // Wait for every live UAV's command for this step, or the timeout.
         let deadline = tokio::time::Instant::now() + config.step_timeout;
         let mut waiting: BTreeSet<UavId> = live.iter().copied().collect();
@@ -261,8 +293,8 @@ pub async fn serve(
 
 /// Every UAV's state, the frames of the UAVs whose agents are alive (rendered on `render_threads` threads, each
 /// published as soon as it is ready, so the first agents detect while the others' frames render), the ground
-/// truth, then the tick for the `live` UAVs of the lockstep. Returns each frame's `(uav, render ms, when it was
-/// published)`.
+/// truth, then the tick for the `live` UAVs of the lockstep. Returns the step's timeline so far (its frames and
+/// what was published).
 async fn publish_step(
     session: &zenoh::Session,
     keys: &Keys,
@@ -270,12 +302,16 @@ async fn publish_step(
     (alive, live): (&[UavId], &[UavId]),
     render_threads: usize,
     with_truth: bool,
-) -> anyhow::Result<Vec<(UavId, f64, u64)>> {
+) -> anyhow::Result<StepTimes> {
     let z = |e: zenoh::Error| anyhow::anyhow!("cannot publish: {e}");
+    let started_us = wall_clock_us();
     let objects = sim.world.traffic.objects();
+    let mut state_bytes = 0;
     for &id in sim.world.uavs.keys() {
         if let Some(state) = sim.state_of(id) {
-            publish(session, keys.state(id), encode(&state)).await.map_err(z)?;
+            let bytes = encode(&state);
+            state_bytes += bytes.len();
+            publish(session, keys.state(id), bytes).await.map_err(z)?;
         }
     }
     let framed: Vec<UavId> = sim.world.uavs.keys().copied().filter(|id| alive.contains(id)).collect();
@@ -288,10 +324,12 @@ async fn publish_step(
         let mut failed = None;
         tokio::task::block_in_place(|| {
             render_frames(sim, &framed, &objects, render_threads, |frame| {
+                let mut times = FrameTimes::of(&frame);
                 if failed.is_none() {
                     failed = handle.block_on(publish(session, keys.frame(frame.uav), frame.bytes)).err();
                 }
-                rendered.push((frame.uav, frame.render_ms, wall_clock_us()));
+                times.published_us = wall_clock_us();
+                rendered.push(times);
             })
         });
         if let Some(e) = failed {
@@ -302,14 +340,19 @@ async fn publish_step(
             let mut one = None;
             render_frames(sim, &[id], &objects, 1, |frame| one = Some(frame));
             if let Some(frame) = one {
+                let mut times = FrameTimes::of(&frame);
                 publish(session, keys.frame(id), frame.bytes).await.map_err(z)?;
-                rendered.push((id, frame.render_ms, wall_clock_us()));
+                times.published_us = wall_clock_us();
+                rendered.push(times);
             }
         }
     }
     if with_truth {
         publish(session, keys.truth(), encode(&sim.truth(&objects))).await.map_err(z)?;
     }
-    publish(session, keys.tick(), encode(&sim.tick(live))).await.map_err(z)?;
-    Ok(rendered)
+    let tick = encode(&sim.tick(live));
+    let tick_bytes = tick.len();
+    publish(session, keys.tick(), tick).await.map_err(z)?;
+    let step = sim.world.step;
+    Ok(StepTimes { step, started_us, frames: rendered, commands: Vec::new(), advanced_us: 0, state_bytes, tick_bytes })
 }

@@ -26,24 +26,54 @@ pub struct LaunchOptions {
     pub progress: bool,
     /// Make the run's certificates in `[zenoh] certs` first (a new CA for this run).
     pub issue_certs: bool,
+    /// More agents to launch during the run.
+    pub grow: Option<Grow>,
+}
+
+/// The swarm grows mid-run: `uavs` more agents (ids after the run's own) start once step `at_step` is scored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Grow {
+    pub uavs: u32,
+    pub at_step: u64,
+}
+
+impl Grow {
+    /// Refuses a growth the run cannot take: past its last step, or beyond the ids a run may have.
+    pub fn check(&self, run: &convcao_proto::config::RunSection) -> anyhow::Result<()> {
+        if self.uavs == 0 {
+            bail!("--add-uavs: 0 agents to add");
+        }
+        if self.at_step + 1 >= run.steps {
+            bail!("--add-at-step {}: the run's last step is {}", self.at_step, run.steps.saturating_sub(1));
+        }
+        let total = run.uavs + self.uavs;
+        if total > convcao_proto::security::MAX_AGENT_IDS {
+            bail!("--add-uavs {}: {total} UAVs in all, above {}", self.uavs, convcao_proto::security::MAX_AGENT_IDS);
+        }
+        Ok(())
+    }
 }
 
 /// Runs the swarm to its last step; returns its summary (also written to `out/summary.json`).
 pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
-    let LaunchOptions { mut file, out, bins, progress, issue_certs } = opts;
+    let LaunchOptions { mut file, out, bins, progress, issue_certs, mut grow } = opts;
     file.validate().context("invalid run file")?;
+    if let Some(g) = &grow {
+        g.check(&file.run)?;
+    }
+    let all_uavs = file.run.uavs + grow.map_or(0, |g| g.uavs);
     if file.run.id.is_empty() {
         file.run.id = convcao_coordinator::service::fresh_run_id(&RunName::new(&file.run.name)?);
     }
     file.pin_area();
-    raise_lease_for_one_machine(&mut file);
+    raise_lease_for_one_machine(&mut file, all_uavs);
     if out.join("run.jsonl").exists() {
         bail!("{} already holds a run (run.jsonl): choose another --out, or remove it", out.display());
     }
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     if let (true, Some(dir)) = (issue_certs, &file.zenoh.certs) {
         // Certificates for the agents of the run; more agents need `swarm certs` for their ids.
-        let identities = Identity::of_run(file.run.uavs);
+        let identities = Identity::of_run(all_uavs);
         crate::certs::issue(dir, &file.run.name, &identities, &[]).context("cannot make the run's certificates")?;
     }
     let config_path = out.join("swarm.toml");
@@ -83,6 +113,12 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
                     last_progress = Instant::now();
                     bar.set_position(s.step + 1);
                     bar.set_message(format!("J = {:.2}  ({} UAVs)", s.j, s.uavs.len()));
+                    if let Some(g) = grow.take_if(|g| s.step >= g.at_step) {
+                        tracing::info!(step = s.step, more = g.uavs, "the swarm grows: launching more agents");
+                        for id in file.run.uavs..file.run.uavs + g.uavs {
+                            start(procs.start_agent(id), &format!("agent {id}"))?;
+                        }
+                    }
                     if s.step + FRAMES_FROM_END >= steps
                         && let Err(e) = observer.keep_frames(&keys).await
                     {
@@ -147,8 +183,8 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
 /// 2 cores with the default 1 s lease lost every session at once twice in 40 steps (each process saw all the
 /// others leave, then join again a step later), with 3 s none did. The lease is raised to 50 ms per UAV when
 /// it is shorter, and the run's file says so.
-pub fn raise_lease_for_one_machine(file: &mut SwarmFile) {
-    let floor = 50 * u64::from(file.run.uavs);
+pub fn raise_lease_for_one_machine(file: &mut SwarmFile, uavs: u32) {
+    let floor = 50 * u64::from(uavs);
     if file.zenoh.lease_ms < floor {
         tracing::info!(
             from = file.zenoh.lease_ms,
@@ -221,7 +257,7 @@ mod tests {
         let lease = |uavs, lease_ms| {
             let mut f = SwarmFile::default();
             (f.run.uavs, f.zenoh.lease_ms) = (uavs, lease_ms);
-            raise_lease_for_one_machine(&mut f);
+            raise_lease_for_one_machine(&mut f, uavs);
             f.zenoh.lease_ms
         };
         assert_eq!(lease(4, 1000), 1000);
@@ -229,5 +265,16 @@ mod tests {
         assert_eq!(lease(64, 1000), 3200);
         assert_eq!(lease(64, 5000), 5000, "a longer lease of the file's own is kept");
         assert_eq!(lease(256, 1000), 12_800);
+    }
+
+    #[test]
+    fn a_growth_the_run_cannot_take_is_refused_with_the_option_named() {
+        let mut run = SwarmFile::default().run;
+        (run.uavs, run.steps) = (64, 60);
+        assert!(Grow { uavs: 16, at_step: 20 }.check(&run).is_ok());
+        let refused = |g: Grow| g.check(&run).unwrap_err().to_string();
+        assert!(refused(Grow { uavs: 0, at_step: 20 }).starts_with("--add-uavs"));
+        assert!(refused(Grow { uavs: 16, at_step: 59 }).contains("last step is 59"));
+        assert!(refused(Grow { uavs: 200, at_step: 20 }).contains("264 UAVs in all"));
     }
 }

@@ -11,7 +11,7 @@
 use convcao_agent::AgentTimes;
 use convcao_coordinator::runlog::StepRecord;
 use convcao_proto::UavId;
-use convcao_sim::server::StepTimes;
+use convcao_sim::server::{FrameTimes, StepTimes};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -20,7 +20,7 @@ use std::path::Path;
 pub const WARM_UP_STEPS: u64 = 3;
 
 /// Medians over UAVs and steps, milliseconds.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct PerUav {
     pub render: f64,
     /// Frame published by the sim → taken by the agent.
@@ -37,7 +37,7 @@ pub struct PerUav {
 }
 
 /// Means over steps, milliseconds; they add up to `step`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct CriticalPath {
     /// The step begins → its last frame is published (states, rendering, frames).
     pub frames_out: f64,
@@ -52,10 +52,32 @@ pub struct CriticalPath {
     pub step: f64,
 }
 
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+/// Bytes per step on each link of the lockstep, as published (means over steps). Every message goes through
+/// the router: into it once from its publisher, out of it once per subscriber.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct Traffic {
+    /// Frames (each to its own agent).
+    pub sim_to_agents: f64,
+    /// The tick (to the coordinator).
+    pub sim_to_coordinator: f64,
+    /// Every UAV's state (no member of a run subscribes: they reach the router only).
+    pub sim_states: f64,
+    /// Detection reports.
+    pub agents_to_coordinator: f64,
+    /// Δ(k), once into the router and out once to each member (and to the launcher's observer).
+    pub coordinator_to_agents: f64,
+    /// Commands.
+    pub agents_to_sim: f64,
+    /// Everything into the router, and out of it.
+    pub router_in: f64,
+    pub router_out: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct Phases {
     pub per_uav: PerUav,
     pub critical_path: CriticalPath,
+    pub bytes_per_step: Traffic,
     /// Steps whose timelines were complete in all three (after the warm-up).
     pub steps: usize,
 }
@@ -72,6 +94,7 @@ pub fn phases(sim: &[StepTimes], records: &[StepRecord], agents: &[AgentTiming])
     let ms = |from: u64, to: u64| (to as f64 - from as f64) / 1e3;
     let mut per: [Vec<f64>; 7] = Default::default();
     let mut path: Vec<[f64; 6]> = Vec::new();
+    let mut traffic: Vec<Traffic> = Vec::new();
     for (k, s) in sim.iter().enumerate() {
         let Some(record) = by_step.get(&s.step) else { continue };
         let Some(scored) = &record.timeline else { continue };
@@ -79,8 +102,26 @@ pub fn phases(sim: &[StepTimes], records: &[StepRecord], agents: &[AgentTiming])
             continue;
         }
         let reports: BTreeMap<UavId, u64> = scored.reports_us.iter().copied().collect();
+        let mut t = Traffic {
+            sim_to_agents: s.frames.iter().map(|f| f.bytes as f64).sum(),
+            sim_to_coordinator: s.tick_bytes as f64,
+            sim_states: s.state_bytes as f64,
+            coordinator_to_agents: scored.delta_bytes as f64,
+            ..Traffic::default()
+        };
+        for &FrameTimes { uav, .. } in &s.frames {
+            if let Some((_, a)) = agent.get(&(uav, s.step)) {
+                t.agents_to_coordinator += a.report_bytes as f64;
+                t.agents_to_sim += a.command_bytes as f64;
+            }
+        }
+        let members = s.frames.len() as f64;
+        let shared = t.sim_to_agents + t.sim_to_coordinator + t.agents_to_coordinator + t.agents_to_sim;
+        t.router_in = shared + t.sim_states + t.coordinator_to_agents;
+        t.router_out = shared + (members + 1.0) * t.coordinator_to_agents;
+        traffic.push(t);
         let commands: BTreeMap<UavId, u64> = s.commands.iter().copied().collect();
-        for &(uav, render_ms, published) in &s.frames {
+        for &FrameTimes { uav, render_ms, published_us: published, .. } in &s.frames {
             per[0].push(render_ms);
             let Some(&(detect, a)) = agent.get(&(uav, s.step)) else { continue };
             per[1].push(ms(published, a.frame_us));
@@ -100,7 +141,7 @@ pub fn phases(sim: &[StepTimes], records: &[StepRecord], agents: &[AgentTiming])
         }
         // The critical path needs the next step's start.
         let Some(next) = sim.get(k + 1).filter(|n| n.step == s.step + 1) else { continue };
-        let last_frame = s.frames.iter().map(|f| f.2).max().unwrap_or(s.started_us);
+        let last_frame = s.frames.iter().map(|f| f.published_us).max().unwrap_or(s.started_us);
         let last_report = scored.reports_us.iter().map(|r| r.1).max().unwrap_or(last_frame);
         let last_command = s.commands.iter().map(|c| c.1).max().unwrap_or(scored.scored_us);
         path.push([
@@ -133,7 +174,23 @@ pub fn phases(sim: &[StepTimes], records: &[StepRecord], agents: &[AgentTiming])
             advance: mean(4),
             step: mean(5),
         },
+        bytes_per_step: mean_traffic(&traffic),
         steps: path.len(),
+    }
+}
+
+fn mean_traffic(steps: &[Traffic]) -> Traffic {
+    let n = steps.len().max(1) as f64;
+    let sum = |f: fn(&Traffic) -> f64| steps.iter().map(f).sum::<f64>() / n;
+    Traffic {
+        sim_to_agents: sum(|t| t.sim_to_agents),
+        sim_to_coordinator: sum(|t| t.sim_to_coordinator),
+        sim_states: sum(|t| t.sim_states),
+        agents_to_coordinator: sum(|t| t.agents_to_coordinator),
+        coordinator_to_agents: sum(|t| t.coordinator_to_agents),
+        agents_to_sim: sum(|t| t.agents_to_sim),
+        router_in: sum(|t| t.router_in),
+        router_out: sum(|t| t.router_out),
     }
 }
 
@@ -174,8 +231,12 @@ mod tests {
                "missing":[],"uavs":[],"wait_ms":0,"compute_ms":0,"rejected":{{}}}}"#
         );
         let mut r: StepRecord = serde_json::from_str(&text).unwrap();
-        r.timeline = Some(ScoredTimes { reports_us, scored_us });
+        r.timeline = Some(ScoredTimes { reports_us, scored_us, delta_bytes: 50 });
         r
+    }
+
+    fn frame(uav: u32, render_ms: f64, published_us: u64) -> FrameTimes {
+        FrameTimes { uav: UavId(uav), render_ms, render_cpu_ms: render_ms, published_us, bytes: 1000 }
     }
 
     /// Two UAVs, one step every 10 ms (µs offsets within step k start at 10 000 · k).
@@ -186,9 +247,11 @@ mod tests {
             sim.push(StepTimes {
                 step: k,
                 started_us: t,
-                frames: vec![(UavId(0), 2.0, t + 2_000), (UavId(1), 2.5, t + 3_000)],
+                frames: vec![frame(0, 2.0, t + 2_000), frame(1, 2.5, t + 3_000)],
                 commands: vec![(UavId(0), t + 8_000), (UavId(1), t + 8_500)],
                 advanced_us: t + 8_600,
+                state_bytes: 80,
+                tick_bytes: 30,
             });
             records.push(record(k, vec![(UavId(0), t + 5_000), (UavId(1), t + 6_000)], t + 6_500));
             for (uav, frame_at) in [(0, t + 2_100), (1, t + 3_200)] {
@@ -197,6 +260,8 @@ mod tests {
                     report_us: frame_at + 2_500,
                     delta_us: Some(t + 7_000),
                     command_us: Some(t + 7_400),
+                    report_bytes: 200 + 100 * uav as usize,
+                    command_bytes: 32,
                 };
                 agents.push((UavId(uav), k, 2.5, a));
             }
@@ -220,6 +285,11 @@ mod tests {
         assert_eq!((u.delta_delivery, u.decision), (0.5, 0.4));
         assert_eq!(u.command_delivery, 1.1, "UAV 0: 7.4 → 8.0 ms; UAV 1: 7.4 → 8.5 ms");
         assert_eq!((u.render, u.detect), (2.5, 2.5));
+        let b = p.bytes_per_step;
+        assert_eq!((b.sim_to_agents, b.agents_to_coordinator, b.agents_to_sim), (2000.0, 500.0, 64.0));
+        assert_eq!((b.sim_to_coordinator, b.sim_states, b.coordinator_to_agents), (30.0, 80.0, 50.0));
+        assert_eq!(b.router_in, 2000.0 + 30.0 + 500.0 + 64.0 + 80.0 + 50.0);
+        assert_eq!(b.router_out, 2000.0 + 30.0 + 500.0 + 64.0 + 3.0 * 50.0, "Δ to both members and the observer");
     }
 
     #[test]

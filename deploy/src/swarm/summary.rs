@@ -20,12 +20,18 @@ pub struct Summary {
     /// Per step, from the last member's detections being published to its Δ arriving (the coordination
     /// overhead: transport both ways and Algorithm 1), milliseconds.
     pub coordination_overhead_ms: Percentiles,
-    /// One detection (inference, decode, NMS, localisation), milliseconds.
+    /// One detection (inference, decode, NMS, localisation), milliseconds: wall time, and the CPU time of the
+    /// agent's thread.
     pub detect_ms: Percentiles,
-    /// Rendering one UAV's frame in the sim-server, milliseconds (from its `sim-summary.json`).
+    pub detect_cpu_ms: Percentiles,
+    /// Rendering one UAV's frame in the sim-server, milliseconds (from its `sim-summary.json`): wall time, and
+    /// the CPU time of the rendering thread.
     pub render_ms: Percentiles,
+    pub render_cpu_ms: Percentiles,
     /// The rate at which this machine's cores would run this swarm if the only work were each UAV's render and
-    /// detection: cores / (n · (median render + median detection)), from this run's own medians.
+    /// detection: cores / (n · (median render + median detection)), from this run's own medians of their CPU
+    /// times. (Wall times would count the time a thread waited for a core as work: with more busy threads
+    /// than cores, the ideal would fall with the very crowding it is meant to measure.)
     pub ideal_steps_per_s: f64,
     /// Cores the ideal rate counts.
     pub cores: usize,
@@ -63,8 +69,18 @@ fn mean(v: &[f64]) -> f64 {
     if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 }
 }
 
-/// Per step, each agent's (Δ latency, detection time), milliseconds.
-pub type AgentTimings = BTreeMap<u64, Vec<(f64, f64)>>;
+/// One agent's times of one step, milliseconds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AgentStepTimes {
+    /// Detections published → Δ taken (NaN when Δ did not come).
+    pub delta_latency: f64,
+    pub detect: f64,
+    /// NaN in logs written before it was recorded.
+    pub detect_cpu: f64,
+}
+
+/// Per step, each agent's times.
+pub type AgentTimings = BTreeMap<u64, Vec<AgentStepTimes>>;
 
 /// The agents' per-step lines (`agents/agent-N.jsonl`), as loose JSON: their timings, and the sum of each
 /// agent's last counters of refused messages.
@@ -78,8 +94,9 @@ pub fn read_agent_logs(dir: &Path) -> (AgentTimings, BTreeMap<String, u64>) {
         for line in text.lines() {
             let Ok(v) = serde_json::from_str::<serde_json::Value>(line) else { continue };
             let (Some(step), Some(detect)) = (v["step"].as_u64(), v["detect_ms"].as_f64()) else { continue };
-            let latency = v["delta_latency_ms"].as_f64().unwrap_or(f64::NAN);
-            by_step.entry(step).or_default().push((latency, detect));
+            let delta_latency = v["delta_latency_ms"].as_f64().unwrap_or(f64::NAN);
+            let detect_cpu = v["detect_cpu_ms"].as_f64().unwrap_or(f64::NAN);
+            by_step.entry(step).or_default().push(AgentStepTimes { delta_latency, detect, detect_cpu });
             last_rejected = Some(v["rejected"].clone());
         }
         if let Some(serde_json::Value::Object(m)) = last_rejected {
@@ -91,20 +108,21 @@ pub fn read_agent_logs(dir: &Path) -> (AgentTimings, BTreeMap<String, u64>) {
     (by_step, rejected)
 }
 
-/// The sim-server's render times from its `sim-summary.json` (empty when it wrote none).
-pub fn read_render_times(sim_summary: &Path) -> Percentiles {
-    let Ok(text) = std::fs::read_to_string(sim_summary) else { return Percentiles::default() };
-    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { return Percentiles::default() };
-    let r = &v["render_ms"];
-    match (r["median"].as_f64(), r["p90"].as_f64(), r["frames"].as_u64()) {
+/// The sim-server's render times from its `sim-summary.json`, wall and CPU (empty when it wrote none).
+pub fn read_render_times(sim_summary: &Path) -> (Percentiles, Percentiles) {
+    let Ok(text) = std::fs::read_to_string(sim_summary) else { return Default::default() };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { return Default::default() };
+    let times = |r: &serde_json::Value| match (r["median"].as_f64(), r["p90"].as_f64(), r["frames"].as_u64()) {
         (Some(median), Some(p90), Some(frames)) => Percentiles { median, p90, samples: frames as usize },
         _ => Percentiles::default(),
-    }
+    };
+    (times(&v["render_ms"]), times(&v["render_cpu_ms"]))
 }
 
-/// cores / (n · (render + detect)) steps per second; 0 when a time is missing.
-pub fn ideal_steps_per_s(cores: usize, uavs: u32, render_ms: f64, detect_ms: f64) -> f64 {
-    let per_step_s = uavs as f64 * (render_ms + detect_ms) / 1e3;
+/// cores / (n · (render + detect)) steps per second for a swarm of `uavs` (a mean, when it changed); 0 when a
+/// time is missing.
+pub fn ideal_steps_per_s(cores: usize, uavs: f64, render_ms: f64, detect_ms: f64) -> f64 {
+    let per_step_s = uavs * (render_ms + detect_ms) / 1e3;
     if per_step_s > 0.0 && render_ms > 0.0 && detect_ms > 0.0 { cores as f64 / per_step_s } else { 0.0 }
 }
 
@@ -113,7 +131,7 @@ pub fn summarise(
     agents_dir: &Path,
     run: &convcao_proto::config::RunSection,
     steps_per_s: f64,
-    render_ms: Percentiles,
+    (render_ms, render_cpu_ms): (Percentiles, Percentiles),
     phases_ms: super::phases::Phases,
 ) -> Summary {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -122,9 +140,13 @@ pub fn summarise(
     // The member that reported last waited only for the coordination itself: the step's smallest latency.
     let overhead: Vec<f64> = by_step
         .values()
-        .filter_map(|v| v.iter().map(|(l, _)| *l).filter(|l| l.is_finite()).min_by(f64::total_cmp))
+        .filter_map(|v| v.iter().map(|t| t.delta_latency).filter(|l| l.is_finite()).min_by(f64::total_cmp))
         .collect();
-    let detect_ms = Percentiles::of(by_step.values().flatten().map(|(_, d)| *d).collect());
+    let detect_ms = Percentiles::of(by_step.values().flatten().map(|t| t.detect).collect());
+    // The swarm's size, averaged over its steps (a swarm that grew mid-run has more frames to render late on).
+    let members: Vec<f64> = records.iter().map(|r| r.members.len() as f64).collect();
+    let mean_members = if members.is_empty() { run.uavs as f64 } else { mean(&members) };
+    let detect_cpu_ms = Percentiles::of(by_step.values().flatten().map(|t| t.detect_cpu).collect());
     Summary {
         final_j: mean(&j[j.len().saturating_sub(50)..]),
         initial_j: mean(&j[..j.len().min(5)]),
@@ -134,9 +156,11 @@ pub fn summarise(
         seed: run.seed,
         steps_per_s,
         coordination_overhead_ms: Percentiles::of(overhead),
-        ideal_steps_per_s: ideal_steps_per_s(cores, run.uavs, render_ms.median, detect_ms.median),
+        ideal_steps_per_s: ideal_steps_per_s(cores, mean_members, render_cpu_ms.median, detect_cpu_ms.median),
         detect_ms,
+        detect_cpu_ms,
         render_ms,
+        render_cpu_ms,
         cores,
         phases_ms,
         steps_with_missing: records.iter().filter(|r| !r.missing.is_empty()).count(),
@@ -165,15 +189,19 @@ mod tests {
     #[test]
     fn the_ideal_rate_is_the_cores_over_the_swarms_render_and_detection_work() {
         // 4 UAVs × (3 + 6) ms = 36 ms of work a step; 2 cores: 55.6 steps/s.
-        assert!((ideal_steps_per_s(2, 4, 3.0, 6.0) - 2.0 / 0.036).abs() < 1e-9);
-        assert_eq!(ideal_steps_per_s(2, 4, 0.0, 6.0), 0.0, "no render time measured: no ideal");
+        assert!((ideal_steps_per_s(2, 4.0, 3.0, 6.0) - 2.0 / 0.036).abs() < 1e-9);
+        assert_eq!(ideal_steps_per_s(2, 4.0, 0.0, 6.0), 0.0, "no render time measured: no ideal");
         let dir = std::env::temp_dir().join(format!("convcao-render-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let file = dir.join("sim-summary.json");
-        std::fs::write(&file, r#"{"steps": 3, "render_ms": {"median": 2.5, "p90": 4.0, "frames": 12}}"#).unwrap();
-        assert_eq!(read_render_times(&file), Percentiles { median: 2.5, p90: 4.0, samples: 12 });
+        let sim = r#"{"steps": 3, "render_ms": {"median": 2.5, "p90": 4.0, "frames": 12},
+                      "render_cpu_ms": {"median": 2.25, "p90": 3.0, "frames": 12}}"#;
+        std::fs::write(&file, sim).unwrap();
+        let (wall, cpu) = read_render_times(&file);
+        assert_eq!(wall, Percentiles { median: 2.5, p90: 4.0, samples: 12 });
+        assert_eq!(cpu, Percentiles { median: 2.25, p90: 3.0, samples: 12 });
         std::fs::write(&file, "not json").unwrap();
-        assert_eq!(read_render_times(&file), Percentiles::default());
+        assert_eq!(read_render_times(&file), Default::default());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

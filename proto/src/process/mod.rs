@@ -58,6 +58,17 @@ pub fn wall_clock_us() -> u64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_micros() as u64)
 }
 
+/// CPU time the calling thread has used, milliseconds (`CLOCK_THREAD_CPUTIME_ID`). The difference over a piece
+/// of work is what the work cost the machine, without the time the thread waited for a core: on a host with
+/// more busy threads than cores, wall times of the same work grow with the crowd, CPU times do not.
+pub fn thread_cpu_ms() -> f64 {
+    let mut now = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes one timespec through a valid, exclusive pointer; this clock always exists on
+    // Linux, and on failure `now` stays zero.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut now) };
+    now.tv_sec as f64 * 1e3 + now.tv_nsec as f64 / 1e6
+}
+
 /// A process's view of the run's TOML file: the shared sections plus its own, each checked by [`validate`].
 ///
 /// [`validate`]: RunFile::validate

@@ -9,7 +9,9 @@ use convcao_agent::{AgentFile, AgentNode, AgentTimes, FrameOutcome, StepLine};
 use convcao_proto::keys::{Keys, Role, RunName};
 use convcao_proto::messages::{SensorFrame, SpawnRequest, StepContributions};
 use convcao_proto::net::publish;
-use convcao_proto::process::{Inbox, RunFileArgs, forward_samples, open_session, runtime, wall_clock_us};
+use convcao_proto::process::{
+    Inbox, RunFileArgs, forward_samples, open_session, runtime, thread_cpu_ms, wall_clock_us,
+};
 use convcao_proto::{Message, UavId, encode};
 use std::io::Write;
 use std::path::PathBuf;
@@ -142,7 +144,7 @@ impl Shell {
             };
             last_frame = Instant::now();
             let frame_us = wall_clock_us();
-            let started = Instant::now();
+            let (started, cpu) = (Instant::now(), thread_cpu_ms());
             let report = match self.node.on_frame(&frame) {
                 FrameOutcome::Refused => continue,
                 FrameOutcome::RunOver => {
@@ -151,10 +153,14 @@ impl Shell {
                 }
                 FrameOutcome::Report(r) => r,
             };
-            let detect_ms = started.elapsed().as_secs_f64() * 1e3;
-            publish(session, self.keys.detections(uav), encode(&report)).await.map_err(z)?;
+            let (detect_ms, detect_cpu_ms) = (started.elapsed().as_secs_f64() * 1e3, thread_cpu_ms() - cpu);
+            let report = encode(&report);
+            let report_bytes = report.len();
+            publish(session, self.keys.detections(uav), report).await.map_err(z)?;
             let published = Instant::now();
-            let mut times = AgentTimes { frame_us, report_us: wall_clock_us(), delta_us: None, command_us: None };
+            let report_us = wall_clock_us();
+            let mut times =
+                AgentTimes { frame_us, report_us, delta_us: None, command_us: None, report_bytes, command_bytes: 0 };
             // Wait for Δ(k); a newer frame means the sim moved on without us.
             let deadline = tokio::time::Instant::now() + self.delta_timeout;
             let mut latency_ms = None;
@@ -186,14 +192,22 @@ impl Shell {
             if pending.is_some() {
                 // Too late to command step k.
                 if let Some(line) = self.node.abandon() {
-                    self.write_log(StepLine { detect_ms, timeline: Some(times), ..line });
+                    self.write_log(StepLine { detect_ms, detect_cpu_ms, timeline: Some(times), ..line });
                 }
                 continue;
             }
             let Some((command, line)) = self.node.decide() else { continue };
-            publish(session, self.keys.command(uav), encode(&command)).await.map_err(z)?;
+            let command = encode(&command);
+            times.command_bytes = command.len();
+            publish(session, self.keys.command(uav), command).await.map_err(z)?;
             times.command_us = Some(wall_clock_us());
-            self.write_log(StepLine { detect_ms, delta_latency_ms: latency_ms, timeline: Some(times), ..line });
+            self.write_log(StepLine {
+                detect_ms,
+                detect_cpu_ms,
+                delta_latency_ms: latency_ms,
+                timeline: Some(times),
+                ..line
+            });
             // Done with the last command: waiting for the final frame would leave an agent that missed it (a
             // link lost at the end) running after the run.
             if self.node.is_last_step(frame.step) {

@@ -1,0 +1,240 @@
+//! `swarm bench-scale`: the real distributed swarm (`swarm run`, every process separate, over Zenoh) at growing
+//! sizes, against the rate its own render and detection CPU times allow, with where each step's time goes,
+//! what crosses each link, and what each kind of process costs.
+//!
+//! For each size n it runs `swarm run --uavs n` into `OUT/n-<n>` while sampling that run's processes from
+//! `/proc` ([`sample`]), then reads the run's `summary.json` (its rate, the ideal, the phases and the bytes per
+//! link). It writes `OUT/scale.json`, `OUT/scale.md` (the tables) and `OUT/scale.png` ([`report`]).
+
+pub mod report;
+pub mod sample;
+
+use crate::swarm::phases::Phases;
+use anyhow::{Context, bail};
+use sample::{ProcessCost, Watch};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+use std::process::Command;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// One size of the benchmark.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ScaleRow {
+    pub uavs: u32,
+    pub area: u8,
+    pub steps: usize,
+    pub steps_per_s: f64,
+    pub ideal_steps_per_s: f64,
+    /// Cores the ideal counts.
+    pub cores: usize,
+    /// Medians, ms: CPU time of one render and one detection (what the ideal counts), and their wall times.
+    pub render_cpu_ms: f64,
+    pub detect_cpu_ms: f64,
+    pub render_ms: f64,
+    pub detect_ms: f64,
+    pub coordination_overhead_ms: f64,
+    pub steps_with_missing: usize,
+    /// Steps the sim-server advanced on its timeout rather than on every command.
+    pub timed_out_steps: u64,
+    /// Agents launched mid-run, and the step at which the coordinator first scored them all (`None`: never).
+    pub added: Option<(u32, Option<u64>)>,
+    pub phases_ms: Phases,
+    pub cost: ProcessCost,
+}
+
+impl ScaleRow {
+    pub fn ratio(&self) -> f64 {
+        if self.ideal_steps_per_s > 0.0 { self.steps_per_s / self.ideal_steps_per_s } else { 0.0 }
+    }
+
+    /// The CPU ms per step the ideal counts: n · (render + detect), n averaged over the run's steps.
+    pub fn ideal_cpu_ms(&self) -> f64 {
+        if self.ideal_steps_per_s > 0.0 { self.cores as f64 * 1e3 / self.ideal_steps_per_s } else { 0.0 }
+    }
+}
+
+/// What to run.
+pub struct ScalePlan {
+    pub sizes: Vec<u32>,
+    pub steps: u64,
+    /// Areas by size: area #1 below `large_from` UAVs, #3 from there (room for many).
+    pub large_from: u32,
+    pub seed: u64,
+    pub out: PathBuf,
+    /// The `swarm` executable to run.
+    pub swarm: PathBuf,
+    pub insecure: bool,
+    /// After the sizes, one run that grows mid-run: `(start, more, at_step)` UAVs over area #3.
+    pub grow: Option<(u32, u32, u64)>,
+}
+
+/// Runs every size in turn; a failed size stops the benchmark with its log named.
+pub fn bench(plan: &ScalePlan) -> anyhow::Result<Vec<ScaleRow>> {
+    if plan.sizes.is_empty() {
+        bail!("no sizes to run");
+    }
+    std::fs::create_dir_all(&plan.out).with_context(|| format!("cannot create {}", plan.out.display()))?;
+    let mut rows = Vec::new();
+    let sizes = plan.sizes.iter().map(|&n| (n, None));
+    for (n, grow) in sizes.chain(plan.grow.map(|(n, more, at)| (n, Some((more, at))))) {
+        let area: u8 = if n >= plan.large_from || grow.is_some() { 3 } else { 1 };
+        let dir = match grow {
+            None => plan.out.join(format!("n-{n}")),
+            Some((more, at)) => plan.out.join(format!("n-{n}-add-{more}-at-{at}")),
+        };
+        if dir.exists() {
+            bail!("{} exists: choose a new --out", dir.display());
+        }
+        let growing = grow.map_or(String::new(), |(more, at)| format!(", {more} more from step {at}"));
+        eprintln!("bench-scale: {n} UAVs over area #{area}{growing}, {} steps…", plan.steps);
+        let mut cmd = Command::new(&plan.swarm);
+        cmd.args(["run", "--quiet", "--uavs", &n.to_string(), "--area", &area.to_string()])
+            .args(["--steps", &plan.steps.to_string(), "--seed", &plan.seed.to_string()])
+            .arg("--out")
+            .arg(&dir);
+        if plan.insecure {
+            cmd.arg("--insecure");
+        }
+        if let Some((more, at)) = grow {
+            cmd.args(["--add-uavs", &more.to_string(), "--add-at-step", &at.to_string()]);
+        }
+        let mut child = cmd.spawn().with_context(|| format!("cannot start {}", plan.swarm.display()))?;
+        let done = AtomicBool::new(false);
+        let marker = dir.join("swarm.toml").display().to_string();
+        let watch = Watch { marker: &marker, launcher: child.id(), timeline: dir.join("sim-steps.jsonl") };
+        let (status, cost) = std::thread::scope(|s| {
+            let sampler = s.spawn(|| sample::sample(&watch, &done));
+            let status = child.wait();
+            done.store(true, Ordering::Relaxed);
+            (status, sampler.join().unwrap_or_default())
+        });
+        let status = status.with_context(|| format!("waiting for {}", plan.swarm.display()))?;
+        if !status.success() {
+            bail!("the {n}-UAV run failed ({status}); see {}", dir.join("logs").display());
+        }
+        let read = |name: &str| -> anyhow::Result<serde_json::Value> {
+            let path = dir.join(name);
+            let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+            serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))
+        };
+        let mut row = row(n, area, &read("summary.json")?, cost)?;
+        row.timed_out_steps = read("sim-summary.json")?["timed_out_steps"].as_u64().unwrap_or(0);
+        if let Some((more, _)) = grow {
+            let (_, records) = convcao_coordinator::runlog::RunLog::open(&dir.join("run.jsonl"))?;
+            let all = (n + more) as usize;
+            row.added = Some((more, records.iter().find(|r| r.members.len() >= all).map(|r| r.step)));
+        }
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+/// A size's row from its run's `summary.json` and the sampled cost.
+fn row(uavs: u32, area: u8, summary: &serde_json::Value, cost: ProcessCost) -> anyhow::Result<ScaleRow> {
+    let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    Ok(ScaleRow {
+        uavs,
+        area,
+        steps: summary["steps"].as_u64().unwrap_or(0) as usize,
+        steps_per_s: number(&summary["steps_per_s"]),
+        ideal_steps_per_s: number(&summary["ideal_steps_per_s"]),
+        cores: summary["cores"].as_u64().unwrap_or(1) as usize,
+        render_cpu_ms: number(&summary["render_cpu_ms"]["median"]),
+        detect_cpu_ms: number(&summary["detect_cpu_ms"]["median"]),
+        render_ms: number(&summary["render_ms"]["median"]),
+        detect_ms: number(&summary["detect_ms"]["median"]),
+        coordination_overhead_ms: number(&summary["coordination_overhead_ms"]["median"]),
+        steps_with_missing: summary["steps_with_missing"].as_u64().unwrap_or(0) as usize,
+        timed_out_steps: 0,
+        added: None,
+        phases_ms: serde_json::from_value(summary["phases_ms"].clone()).context("summary.json: phases_ms")?,
+        cost,
+    })
+}
+
+/// `swarm bench-scale`.
+#[derive(Debug, clap::Args)]
+pub struct ScaleArgs {
+    /// Swarm sizes, e.g. 2,4,8,16,32,64
+    #[arg(long, value_delimiter = ',', default_value = "2,4,8,16,32,64",
+          value_parser = clap::value_parser!(u32).range(1..=256))]
+    pub sizes: Vec<u32>,
+    /// Steps per size (the first few include start-up and are not in steps/s)
+    #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u64).range(5..=100_000))]
+    pub steps: u64,
+    /// From this many UAVs on, fly area #3 (the largest); below, area #1
+    #[arg(long, default_value_t = 8)]
+    pub large_from: u32,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Directory for the runs (OUT/n-<n>) and the results (scale.json, scale.md, scale.png); must not hold them
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Run the swarms without TLS and access control (measures what security costs at scale)
+    #[arg(long)]
+    pub insecure: bool,
+    /// After the sizes, a run that grows mid-run, START+MORE@STEP (over area #3, --steps steps); "none" for
+    /// none
+    #[arg(long, default_value = "64+16@20", value_parser = parse_grow)]
+    pub grow: Grow,
+}
+
+/// `--grow`: `START+MORE@STEP`, or `none`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Grow(pub Option<(u32, u32, u64)>);
+
+fn parse_grow(text: &str) -> Result<Grow, String> {
+    if text == "none" {
+        return Ok(Grow(None));
+    }
+    let bad = || format!("{text:?}: expected START+MORE@STEP (e.g. 64+16@20) or none");
+    let (sizes, at) = text.split_once('@').ok_or_else(bad)?;
+    let (start, more) = sizes.split_once('+').ok_or_else(bad)?;
+    let (start, more, at): (u32, u32, u64) =
+        (start.parse().map_err(|_| bad())?, more.parse().map_err(|_| bad())?, at.parse().map_err(|_| bad())?);
+    if start == 0 || more == 0 || start + more > convcao_proto::security::MAX_AGENT_IDS {
+        return Err(format!("{text:?}: START and MORE ≥ 1, at most {} in all", convcao_proto::security::MAX_AGENT_IDS));
+    }
+    Ok(Grow(Some((start, more, at))))
+}
+
+/// Runs the benchmark and writes its results.
+pub fn command(args: ScaleArgs) -> anyhow::Result<()> {
+    let plan = ScalePlan {
+        sizes: args.sizes,
+        steps: args.steps,
+        large_from: args.large_from,
+        seed: args.seed,
+        out: args.out.clone(),
+        swarm: std::env::current_exe()?,
+        insecure: args.insecure,
+        grow: args.grow.0,
+    };
+    if let Some((_, _, at)) = plan.grow
+        && at + 1 >= plan.steps
+    {
+        bail!("--grow: step {at} is past the run's last ({})", plan.steps - 1);
+    }
+    let rows = bench(&plan)?;
+    let md = report::tables(&rows);
+    std::fs::write(args.out.join("scale.json"), serde_json::to_string_pretty(&rows)? + "\n")?;
+    std::fs::write(args.out.join("scale.md"), &md)?;
+    report::chart(&rows).save_png(&args.out.join("scale.png"))?;
+    println!("{md}");
+    println!("wrote {}: scale.json, scale.md, scale.png", args.out.display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_growth_option_is_parsed_or_refused_with_its_form() {
+        assert_eq!(parse_grow("64+16@20"), Ok(Grow(Some((64, 16, 20)))));
+        assert_eq!(parse_grow("none"), Ok(Grow(None)));
+        for bad in ["64+16", "64@20", "x+1@2", "0+1@2", "200+100@2", ""] {
+            assert!(parse_grow(bad).is_err(), "{bad:?} accepted");
+        }
+    }
+}

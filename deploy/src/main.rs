@@ -5,7 +5,7 @@ use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use convcao_deploy::eval_detector::{self, EvalArgs};
 use convcao_deploy::swarm::config::SwarmFile;
-use convcao_deploy::swarm::launch::{Grow, LaunchOptions, launch};
+use convcao_deploy::swarm::launch::{Grow, LaunchOptions, View, launch};
 use convcao_deploy::swarm::process::Binaries;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -57,6 +57,24 @@ enum Command {
         /// The run directory
         dir: PathBuf,
     },
+    /// Write DIR/report.html again from a finished run's summary.json, run.jsonl and pictures: one
+    /// self-contained page (summary, J and Δ charts, trajectories, last views, membership, refusals)
+    Report {
+        /// The run directory
+        dir: PathBuf,
+    },
+    /// A finished run's directory in Rerun, from its logs (no re-run): starts a viewer, or with --save writes
+    /// an .rrd (runs `convcao-view replay`)
+    View {
+        /// The run directory
+        dir: PathBuf,
+        /// Write the recording here instead of starting a viewer
+        #[arg(long)]
+        save: Option<PathBuf>,
+        /// Also show the simulator's ground truth (`truth/objects`)
+        #[arg(long)]
+        truth: bool,
+    },
     /// Measure the detector on simulator frames of world seeds (cities) not used in training: precision,
     /// recall and mAP@0.5 per class and distance band, confidence calibration; writes DIR/eval.json and a few
     /// pictures of frames with their detections.
@@ -107,6 +125,16 @@ struct RunArgs {
     /// … once this step is scored
     #[arg(long, requires = "add_uavs")]
     add_at_step: Option<u64>,
+    /// Watch the run live in Rerun: start a viewer (`rerun` from `pip install rerun-sdk==0.36.3`;
+    /// deploy/scripts/setup-rerun.sh fetches it) fed by a read-only observer process
+    #[arg(long)]
+    rerun: bool,
+    /// Record the run for Rerun in this .rrd file (relative: inside --out); open it with `rerun FILE`
+    #[arg(long)]
+    save: Option<PathBuf>,
+    /// With --rerun or --save: also show the simulator's ground truth (`truth/objects`)
+    #[arg(long)]
+    truth: bool,
 }
 
 #[derive(Args)]
@@ -162,6 +190,28 @@ fn main() -> ExitCode {
             Ok(())
         }
         Command::Replay { dir } => replay(&dir),
+        Command::View { dir, save, truth } => {
+            let exe = std::env::current_exe()?.with_file_name("convcao-view");
+            let mut cmd = std::process::Command::new(&exe);
+            cmd.arg("replay").arg(&dir);
+            match &save {
+                Some(path) => cmd.arg("--save").arg(path),
+                None => cmd.arg("--spawn"),
+            };
+            if truth {
+                cmd.arg("--truth");
+            }
+            let status = cmd
+                .status()
+                .with_context(|| format!("cannot start {} (cargo build --release --bins)", exe.display()))?;
+            anyhow::ensure!(status.success(), "convcao-view failed ({status})");
+            Ok(())
+        }
+        Command::Report { dir } => {
+            let page = convcao_deploy::swarm::launch::rewrite_report(&dir)?;
+            println!("wrote {}", page.display());
+            Ok(())
+        }
         Command::ZenohdConfig { config } => {
             let file = SwarmFile::load(&config)?;
             file.validate().context("invalid run file")?;
@@ -236,7 +286,13 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     let out = args.out.clone();
     let runtime = convcao_proto::process::runtime(2)?;
     let grow = args.add_uavs.zip(args.add_at_step).map(|(uavs, at_step)| Grow { uavs, at_step });
-    let options = LaunchOptions { file, out: args.out, bins, progress: !args.quiet, issue_certs, grow };
+    let save = args.save.map(|p| if p.is_relative() { args.out.join(p) } else { p });
+    anyhow::ensure!(
+        !args.truth || args.rerun || save.is_some(),
+        "--truth shows ground truth in the viewer: add --rerun or --save FILE"
+    );
+    let view = (args.rerun || save.is_some()).then_some(View { spawn: args.rerun, save, truth: args.truth });
+    let options = LaunchOptions { file, out: args.out, bins, progress: !args.quiet, issue_certs, grow, view };
     let summary = runtime.block_on(launch(options))?;
     println!(
         "{} steps with {} UAVs on area #{}: J from {:.2} (first {} steps) to {:.2} (last {}), {:.1} steps/s \

@@ -30,6 +30,8 @@ pub enum Identity {
     Sim,
     Coordinator,
     Agent(u32),
+    /// A viewer (`convcao-view live`): reads the swarm's scores and reports, writes nothing.
+    Viewer,
 }
 
 impl Identity {
@@ -39,12 +41,14 @@ impl Identity {
             Identity::Sim => "sim".into(),
             Identity::Coordinator => "coordinator".into(),
             Identity::Agent(id) => format!("agent-{id}"),
+            Identity::Viewer => "viewer".into(),
         }
     }
 
-    /// The identities of a run with agents `0..agents`: the launcher, the sim, the coordinator, the agents.
+    /// The identities of a run with agents `0..agents`: the launcher, the sim, the coordinator, a viewer, the
+    /// agents.
     pub fn of_run(agents: u32) -> Vec<Identity> {
-        let mut all = vec![Identity::Launcher, Identity::Sim, Identity::Coordinator];
+        let mut all = vec![Identity::Launcher, Identity::Sim, Identity::Coordinator, Identity::Viewer];
         all.extend((0..agents).map(Identity::Agent));
         all
     }
@@ -137,6 +141,13 @@ fn grant(keys: &Keys, identity: Identity) -> Grant {
             token: Some(keys.alive(Role::Agent, id)),
             watches: vec![keys.alive(Role::Agent, id)],
         },
+        // Read-only: the swarm's scores and reports (it renders the views itself from the run's seed).
+        Identity::Viewer => Grant {
+            writes: Vec::new(),
+            reads: vec![keys.contributions(), keys.detections_all()],
+            token: None,
+            watches: vec![keys.alive_all(Role::Agent)],
+        },
         Identity::Launcher => Grant {
             writes: Vec::new(),
             reads: vec![keys.contributions(), keys.frames_all()],
@@ -150,7 +161,7 @@ fn grant(keys: &Keys, identity: Identity) -> Grant {
 /// and for each identity (matched by its certificate's common name) exactly its [`Grant`].
 pub fn access_control(keys: &Keys, max_agents: u32) -> Value {
     let (mut rules, mut subjects, mut policies) = (Vec::new(), Vec::new(), Vec::new());
-    let fixed = [Identity::Launcher, Identity::Sim, Identity::Coordinator];
+    let fixed = [Identity::Launcher, Identity::Sim, Identity::Coordinator, Identity::Viewer];
     for identity in fixed.into_iter().chain((0..max_agents).map(Identity::Agent)) {
         let name = identity.common_name();
         let granted = grant(keys, identity).rules(&name);
@@ -191,6 +202,12 @@ mod tests {
         assert_eq!(allowed(&acl, "coordinator", "put", "ingress"), vec!["convcao/r/coordinator/**"]);
         assert_eq!(allowed(&acl, "sim", "put", "ingress"), vec!["convcao/r/sim/**", "convcao/r/truth/**"]);
         assert!(allowed(&acl, "launcher", "put", "ingress").is_empty());
+        assert!(allowed(&acl, "viewer", "put", "ingress").is_empty(), "a viewer writes nothing");
+        assert_eq!(
+            allowed(&acl, "viewer", "declare_subscriber", "ingress"),
+            vec![keys.contributions(), keys.detections_all()],
+            "a viewer reads the scores and the reports, no frame"
+        );
         // The keys the processes actually use fall where their writers may write.
         let agent_puts = allowed(&acl, "agent-2", "put", "ingress");
         for key in [keys.command(UavId(2)), keys.detections(UavId(2)), keys.spawn(UavId(2)), keys.despawn(UavId(2))] {
@@ -201,7 +218,7 @@ mod tests {
         // Agents 0..3 only; unique rule ids (the router refuses duplicates).
         let subjects: Vec<&str> =
             acl["subjects"].as_array().unwrap().iter().map(|s| s["id"].as_str().unwrap()).collect();
-        assert_eq!(subjects, ["launcher", "sim", "coordinator", "agent-0", "agent-1", "agent-2"]);
+        assert_eq!(subjects, ["launcher", "sim", "coordinator", "viewer", "agent-0", "agent-1", "agent-2"]);
         let ids: Vec<&str> = acl["rules"].as_array().unwrap().iter().map(|r| r["id"].as_str().unwrap()).collect();
         let unique: std::collections::BTreeSet<&&str> = ids.iter().collect();
         assert_eq!(unique.len(), ids.len());

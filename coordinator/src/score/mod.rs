@@ -106,7 +106,19 @@ pub struct Scene {
     group_of: Vec<u32>,
     groups: Groups,
     values: Vec<GroupValue>,
+    /// The vertices that count as unique objects, one per object.
+    counted: Vec<u32>,
     report: ScoreReport,
+}
+
+/// One unique object of a step: the detection that counts for it in J, and every UAV that saw it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SeenObject {
+    pub class: ClassId,
+    pub confidence: f64,
+    pub point: Point3,
+    /// The counted detection's UAV and the UAVs whose detections were matched to it, sorted.
+    pub seen_by: Vec<UavId>,
 }
 
 /// Scores one step. Equivalent to `Scene::new(uavs, config).map(|s| s.report().clone())`.
@@ -142,6 +154,7 @@ impl Scene {
         let mut group_of = vec![0; vertices.len()];
         let mut own = vec![0.0; order.len()];
         let (mut j, mut unique, mut inexact) = (0.0, 0, 0);
+        let mut counted = Vec::new();
         let mut values = Vec::with_capacity(groups.len());
         for g in 0..groups.len() {
             let members = groups.get(g);
@@ -152,6 +165,7 @@ impl Scene {
                 |v| {
                     own[vertices[v as usize].uav as usize] += vertices[v as usize].confidence;
                     unique += 1;
+                    counted.push(v);
                 },
             );
             j += value.value;
@@ -168,11 +182,28 @@ impl Scene {
             inexact_groups: inexact,
             own_scores: uavs.iter().copied().zip(own).collect(),
         };
-        Ok(Scene { radius, uavs, ranges, vertices, grid, partners, group_of, groups, values, report })
+        Ok(Scene { radius, uavs, ranges, vertices, grid, partners, group_of, groups, values, counted, report })
     }
 
     pub fn report(&self) -> &ScoreReport {
         &self.report
+    }
+
+    /// The unique objects counted in J (their confidences sum to J), in canonical order.
+    pub fn objects(&self) -> Vec<SeenObject> {
+        self.counted
+            .iter()
+            .map(|&v| {
+                let vertex = &self.vertices[v as usize];
+                let mut seen_by: Vec<UavId> = std::iter::once(v)
+                    .chain(self.partners.neighbours(v).iter().copied())
+                    .map(|p| self.uavs[self.vertices[p as usize].uav as usize])
+                    .collect();
+                seen_by.sort();
+                seen_by.dedup();
+                SeenObject { class: vertex.class, confidence: vertex.confidence, point: vertex.point, seen_by }
+            })
+            .collect()
     }
 
     pub fn uavs(&self) -> &[UavId] {

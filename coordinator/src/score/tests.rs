@@ -69,3 +69,23 @@ fn nothing_scores_zero() {
     let r = j(&[(0, vec![]), (1, vec![])]);
     assert_eq!(r.j, 0.0);
 }
+
+#[test]
+fn the_unique_objects_are_the_counted_detections_with_the_uavs_that_saw_them() {
+    // A car seen by UAVs 3 and 5 (best by 5), a truck by 3 alone, and UAV 7's car far from both.
+    let uavs = [
+        (3, vec![det(0, 0.6, 0.0, 0.0), det(1, 0.4, 10.0, 0.0)]),
+        (5, vec![det(0, 0.9, 1.0, 0.0)]),
+        (7, vec![det(0, 0.5, 40.0, 0.0)]),
+    ];
+    let views: Vec<_> = uavs.iter().map(|(u, d)| UavDetections { uav: UavId(*u), detections: d }).collect();
+    let scene = Scene::new(&views, &ScoreConfig::default()).unwrap();
+    let mut objects = scene.objects();
+    objects.sort_by(|a, b| a.point.x.total_cmp(&b.point.x));
+    let seen: Vec<(u16, f64, Vec<u32>)> =
+        objects.iter().map(|o| (o.class.0, o.point.x, o.seen_by.iter().map(|u| u.0).collect())).collect();
+    assert_eq!(seen, vec![(0, 1.0, vec![3, 5]), (1, 10.0, vec![3]), (0, 40.0, vec![7])]);
+    let sum: f64 = objects.iter().map(|o| o.confidence).sum();
+    assert_eq!(sum, scene.report().j, "the objects' confidences are J");
+    assert_eq!(objects.len(), scene.report().unique_objects);
+}

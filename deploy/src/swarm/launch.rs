@@ -28,6 +28,17 @@ pub struct LaunchOptions {
     pub issue_certs: bool,
     /// More agents to launch during the run.
     pub grow: Option<Grow>,
+    /// Watch the run in Rerun.
+    pub view: Option<View>,
+}
+
+/// Where the run's Rerun recording goes: a viewer started for it, an `.rrd` file, or both.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct View {
+    pub spawn: bool,
+    pub save: Option<PathBuf>,
+    /// Also show the simulator's ground truth.
+    pub truth: bool,
 }
 
 /// The swarm grows mid-run: `uavs` more agents (ids after the run's own) start once step `at_step` is scored.
@@ -56,7 +67,7 @@ impl Grow {
 
 /// Runs the swarm to its last step; returns its summary (also written to `out/summary.json`).
 pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
-    let LaunchOptions { mut file, out, bins, progress, issue_certs, mut grow } = opts;
+    let LaunchOptions { mut file, out, bins, progress, issue_certs, mut grow, view } = opts;
     file.validate().context("invalid run file")?;
     if let Some(g) = &grow {
         g.check(&file.run)?;
@@ -84,6 +95,20 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
     let mut observer = Observer::open(&file.zenoh, &keys, true, file.run.steps <= FRAMES_FROM_END).await?;
     let mut procs = Processes::new(bins, &out, &config_path).context("cannot prepare the run directory")?;
     let start = |r: std::io::Result<()>, what: &str| r.with_context(|| format!("cannot start {what}"));
+    if let Some(v) = &view {
+        // First, so that it is subscribed before step 0.
+        let mut sink: Vec<String> = Vec::new();
+        if let Some(path) = &v.save {
+            sink.extend(["--save".into(), path.display().to_string()]);
+        }
+        if v.spawn {
+            sink.push("--spawn".into());
+        }
+        if v.truth {
+            sink.push("--truth".into());
+        }
+        start(procs.start_viewer(&sink), "the viewer")?;
+    }
     start(procs.start_sim(), "the sim-server")?;
     start(procs.start_coordinator(), "the coordinator")?;
     for id in 0..file.run.uavs {
@@ -175,6 +200,7 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
     let json = serde_json::to_string_pretty(&summary)?;
     std::fs::write(out.join("summary.json"), json + "\n").context("cannot write summary.json")?;
     draw_pictures(&file, &out, &records, &frames).context("cannot draw the run's pictures")?;
+    write_report(&out, &summary, &records)?;
     outcome.map(|()| summary).map_err(|e| anyhow::anyhow!("{e}; what ran is summarised in {}", out.display()))
 }
 
@@ -193,6 +219,24 @@ pub fn raise_lease_for_one_machine(file: &mut SwarmFile, uavs: u32) {
         );
         file.zenoh.lease_ms = floor.min(60_000);
     }
+}
+
+/// `report.html` in the run directory, from what the run left there.
+pub fn write_report(out: &Path, summary: &Summary, records: &[StepRecord]) -> anyhow::Result<()> {
+    let path = out.join("report.html");
+    std::fs::write(&path, super::html::page(out, summary, records))
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// `report.html` again for a finished run's directory (its `summary.json` and `run.jsonl`).
+pub fn rewrite_report(out: &Path) -> anyhow::Result<PathBuf> {
+    let path = out.join("summary.json");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let summary: Summary = serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a run summary (written by this version of swarm run?)", path.display()))?;
+    let (_, records) = RunLog::open(&out.join("run.jsonl"))?;
+    write_report(out, &summary, &records)?;
+    Ok(out.join("report.html"))
 }
 
 /// The last step in the run log, if any.

@@ -20,6 +20,11 @@ pub struct Binaries {
 }
 
 impl Binaries {
+    /// The Rerun viewer process (`convcao-view`), beside the others; only `--rerun` and `--save` need it.
+    pub fn viewer(&self) -> PathBuf {
+        self.agent.with_file_name("convcao-view")
+    }
+
     /// The binaries in `dir` (a cargo profile directory such as `target/release`).
     pub fn in_dir(dir: &Path) -> anyhow::Result<Self> {
         let b = Self { sim: dir.join("sim-server"), coordinator: dir.join("coordinator"), agent: dir.join("agent") };
@@ -117,6 +122,20 @@ impl Processes {
             log,
         ];
         self.spawn(&format!("agent-{id}"), &self.bins.agent.clone(), &args)
+    }
+
+    /// The run's viewer (`convcao-view live`), with where its recording goes (`--save FILE`, `--spawn`).
+    pub fn start_viewer(&mut self, sink: &[String]) -> std::io::Result<()> {
+        let viewer = self.bins.viewer();
+        if !viewer.is_file() {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                format!("{} is missing: build it with `cargo build --release --bins`", viewer.display()),
+            ));
+        }
+        let mut args = vec!["live".into(), "--config".into(), self.config_arg()];
+        args.extend(sink.iter().cloned());
+        self.spawn("viewer", &viewer, &args)
     }
 
     pub fn pid(&self, name: &str) -> Option<u32> {

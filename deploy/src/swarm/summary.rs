@@ -1,11 +1,11 @@
 //! `summary.json`: the run in a few numbers, from the coordinator's run log and the agents' logs.
 
 use convcao_coordinator::runlog::StepRecord;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Summary {
     /// Mean J over the last 50 steps (all of them when fewer).
     pub final_j: f64,
@@ -46,7 +46,7 @@ pub struct Summary {
     pub rejected_by_agents: BTreeMap<String, u64>,
 }
 
-#[derive(Debug, Clone, Default, Serialize, PartialEq)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 pub struct Percentiles {
     pub median: f64,
     pub p90: f64,

@@ -1,0 +1,268 @@
+//! `convcao-view live`: a read-only member of a running swarm that logs it to Rerun. It authenticates as the
+//! run's `viewer` (its own certificate), and the router lets it subscribe and nothing else: to Δ(k) and the
+//! detection reports, a few kB a step. No member waits for it, its inbox is bounded (what does not fit is
+//! dropped and counted), and it runs at a lower priority than the swarm's processes.
+//!
+//! Each step is logged when its Δ(k) arrives, with the reports of that step: poses, 3-D detections, the unique
+//! objects (grouped by the coordinator's own code), J, Δ_i and s_i. Every `--frames-every` steps it renders each
+//! UAV's view itself ([`crate::world`]) and draws the detector's boxes on it, with the model the agents run.
+//!
+//! (Frames sent to the viewer over the router, a first version, cost the swarm its determinism: a viewer that
+//! read its megabytes of previews slowly made the router drop every agent's liveliness for a step, about one
+//! run in four on a saturated 2-core host. Reports and Δ are all a viewer needs.)
+
+use crate::replay::camera_of;
+use crate::scene::{self, TIMELINE};
+use crate::sink::{self, SinkArgs};
+use crate::world::SimWorld;
+use anyhow::Context;
+use convcao_agent::detect::{Detector, OnnxDetector};
+use convcao_coordinator::score::{Scene, UavDetections};
+use convcao_deploy::swarm::config::SwarmFile;
+use convcao_proto::keys::{Keys, RunName};
+use convcao_proto::messages::{DetectionReport, StepContributions};
+use convcao_proto::net::NetConfig;
+use convcao_proto::security::Identity;
+use convcao_proto::{MonitorPose, Refusals, UavId};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+use tokio::sync::mpsc;
+use tracing::{info, warn};
+
+#[derive(clap::Args, Debug)]
+pub struct LiveArgs {
+    /// The run's file (the launcher's DIR/swarm.toml)
+    #[arg(long)]
+    pub config: PathBuf,
+    #[command(flatten)]
+    pub sink: SinkArgs,
+    /// Also log the simulator's ground truth (`truth/objects`), from a world of the run's seed
+    #[arg(long)]
+    pub truth: bool,
+    /// Show each UAV's view (RGB, depth, the detector's boxes) every this many steps; 0 for none
+    #[arg(long, default_value_t = 20)]
+    pub frames_every: u64,
+    /// Stop when no step has come for this long, seconds
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..=86_400))]
+    pub idle_s: u64,
+}
+
+enum Message {
+    Contributions(Vec<u8>),
+    Report(String, Vec<u8>),
+}
+
+/// Steps of reports kept while their Δ has not come.
+const PENDING_STEPS: usize = 4;
+
+/// How much lower than the swarm's processes the observer runs: on a machine it shares with them, it takes
+/// only the CPU they leave (a saturated 2-core host once lost every agent's liveliness for a step while the
+/// observer ran at the same priority).
+const NICENESS: i32 = 10;
+
+pub fn live(args: &LiveArgs) -> anyhow::Result<()> {
+    // SAFETY: nice only changes this process's scheduling priority; its -1 return on failure is harmless here.
+    if unsafe { libc::nice(NICENESS) } == -1 {
+        warn!("cannot lower the viewer's priority: it competes with the swarm for the CPU");
+    }
+    let file = SwarmFile::load(&args.config)?;
+    file.validate().context("invalid run file")?;
+    let rec = sink::open(&file.run.id, file.run.uavs, &args.sink)?;
+    let area = file
+        .common()
+        .operational_area()
+        .unwrap_or_else(|| convcao_proto::paper_areas()[file.run.area as usize - 1].clone());
+    scene::log_city(&rec, &convcao_sim::city::City::generate(file.run.seed), &area)?;
+    let keys = Keys::new(&RunName::new(&file.run.name)?);
+    let dropped = Arc::new(AtomicU64::new(0));
+    let outcome = convcao_proto::process::runtime(1)?.block_on(async {
+        let session = NetConfig::client_of(&file.common().zenoh, Identity::Viewer)
+            .open()
+            .await
+            .with_context(|| format!("cannot reach the run's router at {}", file.zenoh.router))?;
+        let (tx, mut rx) = mpsc::channel::<Message>(256);
+        let subscribe = |session: &zenoh::Session, key: String, wrap: fn(String, Vec<u8>) -> Message| {
+            let (tx, dropped) = (tx.clone(), dropped.clone());
+            let session = session.clone();
+            async move {
+                session
+                    .declare_subscriber(key.clone())
+                    .callback(move |s| {
+                        let message = wrap(s.key_expr().to_string(), s.payload().to_bytes().into_owned());
+                        if tx.try_send(message).is_err() {
+                            dropped.fetch_add(1, Ordering::Relaxed);
+                        }
+                    })
+                    .await
+                    .map_err(|e| anyhow::anyhow!("cannot subscribe to {key}: {e}"))
+            }
+        };
+        let _subscribers = [
+            subscribe(&session, keys.contributions(), |_, b| Message::Contributions(b)).await?,
+            subscribe(&session, keys.detections_all(), Message::Report).await?,
+        ];
+        drop(tx);
+        let stop = convcao_proto::net::shutdown_signal();
+        tokio::pin!(stop);
+        let mut view = LiveView::default();
+        let mut frames = Frames::new(&file, args.frames_every, args.truth)?;
+        loop {
+            let message = tokio::select! {
+                _ = &mut stop => break,
+                m = tokio::time::timeout(Duration::from_secs(args.idle_s), rx.recv()) => match m {
+                    Ok(Some(m)) => m,
+                    Ok(None) => break,
+                    Err(_) => {
+                        warn!(idle_s = args.idle_s, "no message for a while: the viewer stops");
+                        break;
+                    }
+                },
+            };
+            match message {
+                Message::Report(key, bytes) => {
+                    if let Some(r) = view.refusals.decode::<DetectionReport>("detections", &key, &bytes) {
+                        view.on_report(r);
+                    }
+                }
+                Message::Contributions(bytes) => {
+                    let Some(c) = view.refusals.decode::<StepContributions>("contributions", "contributions", &bytes)
+                    else {
+                        continue;
+                    };
+                    let reports = view.log_step(&rec, &file, &c)?;
+                    frames.log(&rec, c.step, reports.values().map(|r| (r.uav, r.pose, r.altitude)))?;
+                    if c.step + 1 >= file.run.steps {
+                        info!(step = c.step, "the run's last step is logged");
+                        break;
+                    }
+                }
+            }
+        }
+        let _ = session.close().await;
+        anyhow::Ok(view)
+    });
+    let view = outcome?;
+    rec.flush_blocking().context("cannot finish the recording")?;
+    eprintln!(
+        "convcao-view: {} steps logged; {} messages dropped by a full inbox; refused: {:?}",
+        view.steps,
+        dropped.load(Ordering::Relaxed),
+        view.refusals.counts
+    );
+    Ok(())
+}
+
+/// What the observer has seen so far.
+#[derive(Default)]
+struct LiveView {
+    /// Reports by step, for the steps whose Δ has not come yet.
+    pending: BTreeMap<u64, BTreeMap<UavId, DetectionReport>>,
+    members: BTreeSet<UavId>,
+    steps: u64,
+    refusals: Refusals,
+}
+
+impl LiveView {
+    fn on_report(&mut self, r: DetectionReport) {
+        self.pending.entry(r.step).or_default().insert(r.uav, r);
+        while self.pending.len() > PENDING_STEPS {
+            self.pending.pop_first();
+        }
+    }
+
+    /// Logs step `c.step`; returns its reports.
+    fn log_step(
+        &mut self,
+        rec: &rerun::RecordingStream,
+        file: &SwarmFile,
+        c: &StepContributions,
+    ) -> anyhow::Result<BTreeMap<UavId, DetectionReport>> {
+        rec.set_time_sequence(TIMELINE, c.step as i64);
+        let reports = self.pending.remove(&c.step).unwrap_or_default();
+        self.pending.retain(|&s, _| s > c.step);
+        let mut scored = Vec::new();
+        for u in &c.contributions {
+            let report = reports.get(&u.uav);
+            let altitude = report.map_or(convcao_sim::world::altitude_of_slot(u.uav.0), |r| r.altitude);
+            let camera = camera_of(file, u.pose, altitude);
+            scene::log_camera(rec, u.uav, &camera.pose(), &camera.k)?;
+            if let Some(r) = report {
+                scene::log_detections(rec, u.uav, &r.detections)?;
+                scored.push(UavDetections { uav: u.uav, detections: &r.detections });
+            }
+        }
+        let scene = Scene::new(&scored, &file.coordinator.score).ok();
+        let objects = scene.as_ref().map(|s| s.objects()).unwrap_or_default();
+        scene::log_objects(rec, &objects)?;
+        let own: BTreeMap<UavId, f64> =
+            scene.map(|s| s.report().own_scores.iter().copied().collect()).unwrap_or_default();
+        let scores: Vec<(UavId, Option<f64>, f64)> =
+            c.contributions.iter().map(|u| (u.uav, u.delta, own.get(&u.uav).copied().unwrap_or(0.0))).collect();
+        scene::log_scores(rec, c.score, objects.len(), &scores)?;
+        let members: BTreeSet<UavId> = c.contributions.iter().map(|u| u.uav).collect();
+        let ids = |s: Vec<&UavId>| s.iter().map(|u| u.0.to_string()).collect::<Vec<_>>().join(", ");
+        let joined: Vec<&UavId> = members.difference(&self.members).collect();
+        let left: Vec<&UavId> = self.members.difference(&members).collect();
+        if !joined.is_empty() {
+            scene::log_event(rec, &format!("step {}: UAV {} joined ({} members)", c.step, ids(joined), members.len()))?;
+        }
+        if !left.is_empty() {
+            scene::log_event(rec, &format!("step {}: UAV {} left ({} members)", c.step, ids(left), members.len()))?;
+        }
+        self.members = members;
+        self.steps += 1;
+        Ok(reports)
+    }
+}
+
+/// The views the viewer renders itself, every few steps, and the ground truth, from its copy of the world.
+pub struct Frames {
+    world: Option<SimWorld>,
+    detector: Option<OnnxDetector>,
+    every: u64,
+    truth: bool,
+}
+
+impl Frames {
+    pub fn new(file: &SwarmFile, every: u64, truth: bool) -> anyhow::Result<Self> {
+        let world = (every > 0 || truth).then(|| SimWorld::new(file));
+        let detector =
+            if every > 0 { Some(OnnxDetector::load(&file.detector).context("the views' detector")?) } else { None };
+        Ok(Self { world, detector, every, truth })
+    }
+
+    /// At `step`: the truth (when asked), and every UAV's view from its pose and altitude (on the steps shown).
+    pub fn log(
+        &mut self,
+        rec: &rerun::RecordingStream,
+        step: u64,
+        uavs: impl Iterator<Item = (UavId, MonitorPose, f64)>,
+    ) -> anyhow::Result<()> {
+        let Some(world) = self.world.as_mut() else { return Ok(()) };
+        if !world.seek(step) {
+            return Ok(());
+        }
+        let shown = self.every > 0 && step.is_multiple_of(self.every);
+        if !shown && !self.truth {
+            return Ok(());
+        }
+        let objects = world.objects();
+        if self.truth {
+            scene::log_truth(rec, &objects)?;
+        }
+        let (true, Some(detector)) = (shown, self.detector.as_mut()) else { return Ok(()) };
+        for (uav, pose, altitude) in uavs {
+            let frame = world.frame(uav, pose, altitude, &objects);
+            let boxes =
+                detector.detect(&frame.rgb, frame.intrinsics.width, frame.intrinsics.height).unwrap_or_else(|e| {
+                    warn!(%uav, "the view's detection failed: {e}");
+                    Vec::new()
+                });
+            scene::log_frame(rec, &frame, &boxes)?;
+        }
+        Ok(())
+    }
+}

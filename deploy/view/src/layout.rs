@@ -1,9 +1,10 @@
 //! The viewer's layout (a Rerun blueprint): the swarm in 3-D beside each UAV's camera, J over the steps under
 //! the 3-D view, every Δ_i and own score under the cameras, and the membership events.
 
+use rerun::blueprint::components::PanelState;
 use rerun::blueprint::{
-    Blueprint, ContainerLike, Grid, Horizontal, Spatial2DView, Spatial3DView, Tabs, TextLogView, TimeSeriesView,
-    Vertical,
+    Blueprint, BlueprintPanel, ContainerLike, Grid, Horizontal, SelectionPanel, Spatial2DView, Spatial3DView, Tabs,
+    TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 
 /// The layout for a run of UAVs `0..uavs` (more that join later still show in every view but the cameras).
@@ -20,7 +21,14 @@ pub fn blueprint(uavs: u32) -> Blueprint {
         })
         .collect();
     let swarm = Vertical::new([
-        Spatial3DView::new("The swarm").with_origin("/world").into(),
+        // The depth images stay in their tabs: in 3-D they would unproject into a cloud over the city.
+        Spatial3DView::new("The swarm")
+            .with_origin("/world")
+            .with_contents(
+                std::iter::once("+ /world/**".to_string())
+                    .chain((0..uavs).map(|n| format!("- /world/uav/{n}/camera/depth"))),
+            )
+            .into(),
         TimeSeriesView::new("J(k) and unique objects")
             .with_origin("/metrics")
             .with_contents(["/metrics/J", "/metrics/unique_objects"])
@@ -37,5 +45,9 @@ pub fn blueprint(uavs: u32) -> Blueprint {
         .into(),
     ])
     .with_row_shares([0.5, 0.25, 0.25]);
+    // The swarm's views fill the window; the viewer's own panels start folded away.
     Blueprint::new(Horizontal::new([swarm.into(), members.into()]).with_column_shares([0.55, 0.45]))
+        .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
+        .with_time_panel(TimePanel::new().with_state(PanelState::Collapsed).with_timeline(crate::scene::TIMELINE))
 }

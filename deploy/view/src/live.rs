@@ -133,7 +133,8 @@ pub fn live(args: &LiveArgs) -> anyhow::Result<()> {
                         continue;
                     };
                     let reports = view.log_step(&rec, &file, &c)?;
-                    frames.log(&rec, c.step, reports.values().map(|r| (r.uav, r.pose, r.altitude)))?;
+                    let last = c.step + 1 >= file.run.steps;
+                    frames.log(&rec, c.step, last, reports.values().map(|r| (r.uav, r.pose, r.altitude)))?;
                     if c.step + 1 >= file.run.steps {
                         info!(step = c.step, "the run's last step is logged");
                         break;
@@ -234,18 +235,20 @@ impl Frames {
         Ok(Self { world, detector, every, truth })
     }
 
-    /// At `step`: the truth (when asked), and every UAV's view from its pose and altitude (on the steps shown).
+    /// At `step`: the truth (when asked), and every UAV's view from its pose and altitude (on the steps shown,
+    /// and on any step when `always`).
     pub fn log(
         &mut self,
         rec: &rerun::RecordingStream,
         step: u64,
+        always: bool,
         uavs: impl Iterator<Item = (UavId, MonitorPose, f64)>,
     ) -> anyhow::Result<()> {
         let Some(world) = self.world.as_mut() else { return Ok(()) };
         if !world.seek(step) {
             return Ok(());
         }
-        let shown = self.every > 0 && step.is_multiple_of(self.every);
+        let shown = self.every > 0 && (always || step.is_multiple_of(self.every));
         if !shown && !self.truth {
             return Ok(());
         }

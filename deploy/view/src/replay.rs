@@ -1,8 +1,8 @@
 //! `convcao-view replay DIR`: a finished run's directory as a Rerun recording, from what the run logged — no
 //! re-run. Each step of `run.jsonl` gives every UAV's pose, 3-D detections, Δ_i and own score, and J; the
 //! unique objects are grouped again by the coordinator's own scoring code, with the run file's settings. The
-//! views are rendered again from the run's seed every `--frames-every` steps, and each UAV's last view
-//! (`views/uav-N.png`) is shown at the last step.
+//! views are rendered again from the run's seed every `--frames-every` steps and at the last step (with
+//! `--frames-every 0`, each UAV's last view as the run saved it, `views/uav-N.png`).
 
 use crate::scene::{self, TIMELINE};
 use crate::sink::{self, SinkArgs};
@@ -47,7 +47,8 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
     for r in &records {
         rec.set_time_sequence(TIMELINE, r.step as i64);
         let altitude = |uav: UavId| convcao_sim::world::altitude_of_slot(uav.0);
-        frames.log(&rec, r.step, r.uavs.iter().map(|u| (u.uav, u.pose, altitude(u.uav))))?;
+        let last = Some(r.step) == records.last().map(|l| l.step);
+        frames.log(&rec, r.step, last, r.uavs.iter().map(|u| (u.uav, u.pose, altitude(u.uav))))?;
         for u in &r.uavs {
             // The run's UAVs fly at their spawn altitude: slot = id (`swarm run` asks for no other).
             let altitude = convcao_sim::world::altitude_of_slot(u.uav.0);
@@ -65,7 +66,8 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
             scene::log_event(&rec, &event)?;
         }
     }
-    if let Some(last) = records.last() {
+    // Without rendered views, at least the last ones the run saved.
+    if let Some(last) = records.last().filter(|_| args.frames_every == 0) {
         rec.set_time_sequence(TIMELINE, last.step as i64);
         for (uav, png) in last_views(dir) {
             scene::log_view_png(&rec, uav, png)?;

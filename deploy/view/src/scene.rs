@@ -45,9 +45,22 @@ pub fn uav_color(uav: UavId) -> rerun::Color {
     rerun::Color::from_rgb(r, g, b)
 }
 
-/// The city's static solids and blocks, and the operational area's outline.
+/// How far around the operational area the city is drawn: what the UAVs' cameras can see (the detector's range)
+/// and a little more. The whole city would shrink the area to a few pixels of the 3-D view.
+const CITY_MARGIN_M: f64 = 60.0;
+
+/// The city's static solids and blocks around the area, and the area's outline.
 pub fn log_city(rec: &RecordingStream, city: &City, area: &OperationalArea) -> Result {
-    let scenery: Vec<_> = city.solids.iter().filter(|s| s.object == 0).collect();
+    let (lo, hi) = area.bounding_box();
+    let near = |x: f64, y: f64, reach: f64| {
+        let m = CITY_MARGIN_M + reach;
+        x >= lo[0] - m && x <= hi[0] + m && y >= lo[1] - m && y <= hi[1] + m
+    };
+    let scenery: Vec<_> = city
+        .solids
+        .iter()
+        .filter(|s| s.object == 0 && near(s.center.x, s.center.y, s.half[0].max(s.half[1])))
+        .collect();
     let solids = rerun::Boxes3D::from_centers_and_half_sizes(
         scenery.iter().map(|s| [s.center.x as f32, s.center.y as f32, s.center.z as f32]),
         scenery.iter().map(|s| [s.half[0] as f32, s.half[1] as f32, s.half[2] as f32]),
@@ -61,12 +74,20 @@ pub fn log_city(rec: &RecordingStream, city: &City, area: &OperationalArea) -> R
     .with_fill_mode(rerun::FillMode::Solid);
     rec.log_static("world/city/solids", &solids)?;
     // Block interiors as flat slabs: the streets are the gaps between them.
+    let blocks: Vec<_> = city
+        .blocks
+        .iter()
+        .filter(|b| {
+            let (min, max) = b.interior();
+            near((min[0] + max[0]) / 2.0, (min[1] + max[1]) / 2.0, (max[0] - min[0]).max(max[1] - min[1]) / 2.0)
+        })
+        .collect();
     let blocks = rerun::Boxes3D::from_mins_and_sizes(
-        city.blocks.iter().map(|b| {
+        blocks.iter().map(|b| {
             let (min, _) = b.interior();
             [min[0] as f32, min[1] as f32, -0.05]
         }),
-        city.blocks.iter().map(|b| {
+        blocks.iter().map(|b| {
             let (min, max) = b.interior();
             [(max[0] - min[0]) as f32, (max[1] - min[1]) as f32, 0.05]
         }),

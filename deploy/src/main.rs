@@ -311,7 +311,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         summary.cores,
         summary.coordination_overhead_ms.median
     );
-    println!("results in {}: summary.json, run.jsonl, j.png, trajectories.png, views/", out.display());
+    println!("results in {}: report.html, summary.json, run.jsonl, j.png, trajectories.png, views/", out.display());
     Ok(())
 }
 

@@ -21,8 +21,9 @@ struct Cli {
 enum Command {
     /// Run the swarm: the launcher's Zenoh router, the sim-server, the coordinator and one agent per UAV as
     /// separate processes on loopback (explicit endpoints, no multicast). Leaves in DIR: swarm.toml (the run's
-    /// effective file), run.jsonl (one line per step), agents/, logs/, summary.json, j.png, trajectories.png
-    /// and views/uav-N.png (each UAV's final view with its detections).
+    /// effective file), run.jsonl (one line per step), agents/, logs/, sim-steps.jsonl (the sim-server's
+    /// timeline), summary.json, report.html (the run on one page), j.png, trajectories.png and views/uav-N.png
+    /// (each UAV's final view with its detections); with --save, the Rerun recording.
     Run(RunArgs),
     /// Print the run's file with every default filled in (a starting point for --config).
     DefaultConfig,

@@ -282,17 +282,8 @@ impl Lockstep {
     /// The frame UAV `uav`'s camera would take at `pose` (its own altitude) at the current step, without
     /// moving it: what a centralised search looks at, and, at the UAV's own pose, its sensor frame.
     pub fn frame_at(&self, uav: UavId, pose: MonitorPose, objects: &[crate::traffic::Object]) -> Option<SensorFrame> {
-        let u = self.world.uavs.get(&uav)?;
-        let camera = self.world.camera_of(&crate::dynamics::Uav { pose, ..*u });
-        let frame = self.world.render(&camera, objects);
-        Some(SensorFrame {
-            uav,
-            step: self.world.step,
-            camera: camera.pose(),
-            intrinsics: camera.k,
-            rgb: frame.rgb,
-            depth: frame.depth,
-        })
+        let altitude = self.world.uavs.get(&uav)?.altitude;
+        Some(self.world.sensor_frame(uav, pose, altitude, objects))
     }
 
     /// Every object of interest at the current step, with the areas it lies in.

@@ -94,6 +94,27 @@ impl World {
         Camera::new(self.camera, Point3::new(uav.pose.x, uav.pose.y, uav.altitude), uav.pose.yaw)
     }
 
+    /// The sensor frame a UAV's camera takes from `pose` at `altitude` at the current step, with the step's
+    /// `objects`. It depends on nothing else (no UAV is drawn), which is what lets a viewer render it again.
+    pub fn sensor_frame(
+        &self,
+        uav: UavId,
+        pose: MonitorPose,
+        altitude: f64,
+        objects: &[Object],
+    ) -> convcao_proto::messages::SensorFrame {
+        let camera = Camera::new(self.camera, Point3::new(pose.x, pose.y, altitude), pose.yaw);
+        let frame = self.render(&camera, objects);
+        convcao_proto::messages::SensorFrame {
+            uav,
+            step: self.step,
+            camera: camera.pose(),
+            intrinsics: camera.k,
+            rgb: frame.rgb,
+            depth: frame.depth,
+        }
+    }
+
     /// Renders what a camera sees, with the objects of interest given.
     pub fn render(&self, camera: &Camera, objects: &[Object]) -> Frame {
         let dynamic: Vec<Solid> = objects.iter().flat_map(|o| o.solids.iter().copied()).collect();

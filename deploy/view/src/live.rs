@@ -14,16 +14,15 @@
 use crate::replay::camera_of;
 use crate::scene::{self, TIMELINE};
 use crate::sink::{self, SinkArgs};
-use crate::world::SimWorld;
+use crate::world::{ViewArgs, Views};
 use anyhow::Context;
-use convcao_agent::detect::{Detector, OnnxDetector};
 use convcao_coordinator::score::{Scene, UavDetections};
 use convcao_deploy::swarm::config::SwarmFile;
 use convcao_proto::keys::{Keys, RunName};
 use convcao_proto::messages::{DetectionReport, StepContributions};
 use convcao_proto::net::NetConfig;
 use convcao_proto::security::Identity;
-use convcao_proto::{MonitorPose, Refusals, UavId};
+use convcao_proto::{Refusals, UavId};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -39,12 +38,8 @@ pub struct LiveArgs {
     pub config: PathBuf,
     #[command(flatten)]
     pub sink: SinkArgs,
-    /// Also log the simulator's ground truth (`truth/objects`), from a world of the run's seed
-    #[arg(long)]
-    pub truth: bool,
-    /// Show each UAV's view (RGB, depth, the detector's boxes) every this many steps; 0 for none
-    #[arg(long, default_value_t = 20)]
-    pub frames_every: u64,
+    #[command(flatten)]
+    pub views: ViewArgs,
     /// Stop when no step has come for this long, seconds
     #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..=86_400))]
     pub idle_s: u64,
@@ -108,7 +103,7 @@ pub fn live(args: &LiveArgs) -> anyhow::Result<()> {
         let stop = convcao_proto::net::shutdown_signal();
         tokio::pin!(stop);
         let mut view = LiveView::default();
-        let mut frames = Frames::new(&file, args.frames_every, args.truth)?;
+        let mut frames = Views::new(&file, &args.views)?;
         loop {
             let message = tokio::select! {
                 _ = &mut stop => break,
@@ -216,56 +211,5 @@ impl LiveView {
         self.members = members;
         self.steps += 1;
         Ok(reports)
-    }
-}
-
-/// The views the viewer renders itself, every few steps, and the ground truth, from its copy of the world.
-pub struct Frames {
-    world: Option<SimWorld>,
-    detector: Option<OnnxDetector>,
-    every: u64,
-    truth: bool,
-}
-
-impl Frames {
-    pub fn new(file: &SwarmFile, every: u64, truth: bool) -> anyhow::Result<Self> {
-        let world = (every > 0 || truth).then(|| SimWorld::new(file));
-        let detector =
-            if every > 0 { Some(OnnxDetector::load(&file.detector).context("the views' detector")?) } else { None };
-        Ok(Self { world, detector, every, truth })
-    }
-
-    /// At `step`: the truth (when asked), and every UAV's view from its pose and altitude (on the steps shown,
-    /// and on any step when `always`).
-    pub fn log(
-        &mut self,
-        rec: &rerun::RecordingStream,
-        step: u64,
-        always: bool,
-        uavs: impl Iterator<Item = (UavId, MonitorPose, f64)>,
-    ) -> anyhow::Result<()> {
-        let Some(world) = self.world.as_mut() else { return Ok(()) };
-        if !world.seek(step) {
-            return Ok(());
-        }
-        let shown = self.every > 0 && (always || step.is_multiple_of(self.every));
-        if !shown && !self.truth {
-            return Ok(());
-        }
-        let objects = world.objects();
-        if self.truth {
-            scene::log_truth(rec, &objects)?;
-        }
-        let (true, Some(detector)) = (shown, self.detector.as_mut()) else { return Ok(()) };
-        for (uav, pose, altitude) in uavs {
-            let frame = world.frame(uav, pose, altitude, &objects);
-            let boxes =
-                detector.detect(&frame.rgb, frame.intrinsics.width, frame.intrinsics.height).unwrap_or_else(|e| {
-                    warn!(%uav, "the view's detection failed: {e}");
-                    Vec::new()
-                });
-            scene::log_frame(rec, &frame, &boxes)?;
-        }
-        Ok(())
     }
 }

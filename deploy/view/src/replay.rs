@@ -6,6 +6,7 @@
 
 use crate::scene::{self, TIMELINE};
 use crate::sink::{self, SinkArgs};
+use crate::world::{ViewArgs, Views};
 use anyhow::Context;
 use convcao_coordinator::runlog::RunLog;
 use convcao_coordinator::score::{Scene, UavDetections};
@@ -21,13 +22,9 @@ pub struct ReplayArgs {
     pub dir: PathBuf,
     #[command(flatten)]
     pub sink: SinkArgs,
-    /// Also log the simulator's ground truth (`truth/objects`), from a world of the run's seed
-    #[arg(long)]
-    pub truth: bool,
-    /// Show each UAV's view (RGB, depth, the detector's boxes) every this many steps, rendered from the run's
-    /// seed; 0 for none (the last views, `views/`, are shown either way)
-    #[arg(long, default_value_t = 20)]
-    pub frames_every: u64,
+    /// (With `--frames-every 0`, each UAV's last view as the run saved it, `views/uav-N.png`, is shown.)
+    #[command(flatten)]
+    pub views: ViewArgs,
 }
 
 pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
@@ -43,7 +40,7 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
         .operational_area()
         .unwrap_or_else(|| convcao_proto::paper_areas()[file.run.area as usize - 1].clone());
     scene::log_city(&rec, &City::generate(file.run.seed), &area)?;
-    let mut frames = crate::live::Frames::new(&file, args.frames_every, args.truth)?;
+    let mut frames = Views::new(&file, &args.views)?;
     for r in &records {
         rec.set_time_sequence(TIMELINE, r.step as i64);
         let altitude = |uav: UavId| convcao_sim::world::altitude_of_slot(uav.0);
@@ -67,7 +64,7 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
         }
     }
     // Without rendered views, at least the last ones the run saved.
-    if let Some(last) = records.last().filter(|_| args.frames_every == 0) {
+    if let Some(last) = records.last().filter(|_| args.views.frames_every == 0) {
         rec.set_time_sequence(TIMELINE, last.step as i64);
         for (uav, png) in last_views(dir) {
             scene::log_view_png(&rec, uav, png)?;

@@ -4,12 +4,15 @@
 //! altitude its report gives — and has the ground truth the run never publishes. The swarm sends the viewer no
 //! frame at all: a viewer costs the run two small subscriptions.
 
+use crate::scene;
+use anyhow::Context;
+use convcao_agent::detect::{Detector, OnnxDetector};
 use convcao_deploy::swarm::config::SwarmFile;
 use convcao_proto::messages::SensorFrame;
-use convcao_proto::{MonitorPose, Point3, UavId};
-use convcao_sim::camera::Camera;
+use convcao_proto::{MonitorPose, UavId};
 use convcao_sim::traffic::Object;
 use convcao_sim::world::{STEP_S, World};
+use tracing::warn;
 
 pub struct SimWorld {
     world: World,
@@ -43,16 +46,70 @@ impl SimWorld {
 
     /// The frame UAV `uav` took at the current step from `pose` at `altitude`, with `objects` (the step's).
     pub fn frame(&self, uav: UavId, pose: MonitorPose, altitude: f64, objects: &[Object]) -> SensorFrame {
-        let camera = Camera::new(self.world.camera, Point3::new(pose.x, pose.y, altitude), pose.yaw);
-        let frame = self.world.render(&camera, objects);
-        SensorFrame {
-            uav,
-            step: self.world.step,
-            camera: camera.pose(),
-            intrinsics: camera.k,
-            rgb: frame.rgb,
-            depth: frame.depth,
+        self.world.sensor_frame(uav, pose, altitude, objects)
+    }
+}
+
+/// What the viewer draws from its copy of the world, for `live` and `replay` alike.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ViewArgs {
+    /// Also log the simulator's ground truth (`truth/objects`), from a world of the run's seed
+    #[arg(long)]
+    pub truth: bool,
+    /// Show each UAV's view (RGB, depth, the detector's boxes) every this many steps and at the last; 0 for none
+    #[arg(long, default_value_t = 20)]
+    pub frames_every: u64,
+}
+
+/// The views the viewer renders itself, every few steps, and the ground truth, from its copy of the world.
+pub struct Views {
+    world: Option<SimWorld>,
+    detector: Option<OnnxDetector>,
+    every: u64,
+    truth: bool,
+}
+
+impl Views {
+    pub fn new(file: &SwarmFile, args: &ViewArgs) -> anyhow::Result<Self> {
+        let (every, truth) = (args.frames_every, args.truth);
+        let world = (every > 0 || truth).then(|| SimWorld::new(file));
+        let detector =
+            if every > 0 { Some(OnnxDetector::load(&file.detector).context("the views' detector")?) } else { None };
+        Ok(Self { world, detector, every, truth })
+    }
+
+    /// At `step`: the truth (when asked), and every UAV's view from its pose and altitude (on the steps shown,
+    /// and on any step when `always`).
+    pub fn log(
+        &mut self,
+        rec: &rerun::RecordingStream,
+        step: u64,
+        always: bool,
+        uavs: impl Iterator<Item = (UavId, MonitorPose, f64)>,
+    ) -> anyhow::Result<()> {
+        let Some(world) = self.world.as_mut() else { return Ok(()) };
+        if !world.seek(step) {
+            return Ok(());
         }
+        let shown = self.every > 0 && (always || step.is_multiple_of(self.every));
+        if !shown && !self.truth {
+            return Ok(());
+        }
+        let objects = world.objects();
+        if self.truth {
+            scene::log_truth(rec, &objects)?;
+        }
+        let (true, Some(detector)) = (shown, self.detector.as_mut()) else { return Ok(()) };
+        for (uav, pose, altitude) in uavs {
+            let frame = world.frame(uav, pose, altitude, &objects);
+            let boxes =
+                detector.detect(&frame.rgb, frame.intrinsics.width, frame.intrinsics.height).unwrap_or_else(|e| {
+                    warn!(%uav, "the view's detection failed: {e}");
+                    Vec::new()
+                });
+            scene::log_frame(rec, &frame, &boxes)?;
+        }
+        Ok(())
     }
 }
 

@@ -354,12 +354,17 @@ impl<D: Detector> AgentNode<D> {
     fn sense(&mut self, frame: &SensorFrame) -> Vec<Detection> {
         let detections = self.measure(frame);
         let k = &frame.intrinsics;
-        // Every 4th pixel of every 4th row is enough to know where the buildings are.
+        // Every 4th pixel of every 4th row is enough to know where the buildings are. A surface lower than the
+        // clearance below the UAV's (fixed) altitude can never be too close to it, so only what is taller is
+        // remembered: the ground and the cars are most of every image, and the map and its lookups stay small.
+        // (The slack covers the altitude's small changes in flight.)
+        const ALTITUDE_SLACK_M: f64 = 2.0;
+        let floor = frame.camera.position.z - self.surroundings.config.obstacle_clearance_m - ALTITUDE_SLACK_M;
+        let ray = camera::Unprojection::new(&frame.camera, k);
         let points =
             (0..k.height).step_by(4).flat_map(|v| (0..k.width).step_by(4).map(move |u| (u, v))).filter_map(|(u, v)| {
                 let d = frame.depth[(v * k.width + u) as usize];
-                (d > 0.0 && d < 60.0)
-                    .then(|| camera::unproject(&frame.camera, k, u as f64 + 0.5, v as f64 + 0.5, d as f64))
+                (d > 0.0 && d < 60.0).then(|| ray.at(u as f64 + 0.5, v as f64 + 0.5, d as f64)).filter(|p| p.z >= floor)
             });
         self.surroundings.obstacles.insert(points.collect::<Vec<Point3>>());
         detections
@@ -430,6 +435,29 @@ mod tests {
         assert!(command.target.planar_distance(&report.pose) <= 3.5 * 1.1 + 1e-9, "{:?}", command.target);
         assert!(!line.held && line.delta.is_none());
         assert!(n.decide().is_none(), "one command per step");
+    }
+
+    #[test]
+    fn the_obstacle_map_keeps_only_what_the_uav_could_hit() {
+        let mut n = node(false);
+        // Every ray ends on the ground, 14 m below the camera: nothing there can come within the clearance.
+        let mut ground = frame(1, 0, 0.0);
+        let ray = camera::Unprojection::new(&ground.camera, &ground.intrinsics);
+        let width = ground.intrinsics.width;
+        for (i, d) in ground.depth.iter_mut().enumerate() {
+            let (u, v) = ((i as u32 % width) as f64 + 0.5, (i as u32 / width) as f64 + 0.5);
+            let down = 14.0 - ray.at(u, v, 1.0).z;
+            *d = if down > 0.0 { (14.0 / down) as f32 } else { 0.0 };
+        }
+        let _ = n.on_frame(&ground);
+        assert!(n.surroundings.obstacles.is_empty(), "{} ground cells kept", n.surroundings.obstacles.len());
+        // A wall 2 m ahead, at the UAV's height: that is an obstacle.
+        let mut wall = frame(1, 1, 0.0);
+        wall.depth.iter_mut().for_each(|d| *d = 2.0);
+        let _ = n.on_frame(&wall);
+        assert!(!n.surroundings.obstacles.is_empty());
+        let here = Point3::new(1.0, 0.0, 14.0);
+        assert!(n.surroundings.obstacles.within(&here, 3.0), "the wall is within the clearance");
     }
 
     #[test]

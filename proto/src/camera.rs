@@ -28,11 +28,30 @@ pub fn axes(pose: &CameraPose) -> [[f64; 3]; 3] {
 
 /// The world point at `range` metres along the ray through pixel coordinates (u, v).
 pub fn unproject(pose: &CameraPose, k: &Intrinsics, u: f64, v: f64, range: f64) -> Point3 {
-    let c = [(u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0];
-    let n = (c[0] * c[0] + c[1] * c[1] + 1.0).sqrt();
-    let a = axes(pose);
-    let w: [f64; 3] = std::array::from_fn(|j| (a[0][j] * c[0] + a[1][j] * c[1] + a[2][j] * c[2]) * range / n);
-    Point3::new(pose.position.x + w[0], pose.position.y + w[1], pose.position.z + w[2])
+    Unprojection::new(pose, k).at(u, v, range)
+}
+
+/// [`unproject`] for many pixels of one frame: the axes' trigonometry once, not per pixel (the same numbers).
+#[derive(Debug, Clone, Copy)]
+pub struct Unprojection {
+    axes: [[f64; 3]; 3],
+    origin: Point3,
+    k: Intrinsics,
+}
+
+impl Unprojection {
+    pub fn new(pose: &CameraPose, k: &Intrinsics) -> Self {
+        Self { axes: axes(pose), origin: pose.position, k: *k }
+    }
+
+    /// The world point at `range` metres along the ray through pixel coordinates (u, v).
+    pub fn at(&self, u: f64, v: f64, range: f64) -> Point3 {
+        let (k, a) = (&self.k, &self.axes);
+        let c = [(u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0];
+        let n = (c[0] * c[0] + c[1] * c[1] + 1.0).sqrt();
+        let w: [f64; 3] = std::array::from_fn(|j| (a[0][j] * c[0] + a[1][j] * c[1] + a[2][j] * c[2]) * range / n);
+        Point3::new(self.origin.x + w[0], self.origin.y + w[1], self.origin.z + w[2])
+    }
 }
 
 #[cfg(test)]
@@ -54,5 +73,16 @@ mod tests {
         assert!(unproject(&pose, &k, 300.0, 120.0, 20.0).y < 0.0);
         let a = axes(&pose);
         assert!((a[1][2] + std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-12, "down has a downward component");
+    }
+
+    #[test]
+    fn one_unprojection_per_frame_gives_the_same_points_bit_for_bit() {
+        let pose = CameraPose { position: Point3::new(3.0, -7.0, 15.5), yaw: 2.3, pitch: -0.8, roll: 0.01 };
+        let k = Intrinsics { width: 320, height: 240, fx: 160.0, fy: 160.0, cx: 160.0, cy: 120.0 };
+        let ray = Unprojection::new(&pose, &k);
+        for (u, v, d) in [(0.5, 0.5, 3.0), (160.0, 120.0, 20.0), (319.5, 239.5, 149.0), (17.5, 201.5, 0.25)] {
+            let (a, b) = (unproject(&pose, &k, u, v, d), ray.at(u, v, d));
+            assert_eq!((a.x.to_bits(), a.y.to_bits(), a.z.to_bits()), (b.x.to_bits(), b.y.to_bits(), b.z.to_bits()));
+        }
     }
 }

@@ -68,6 +68,7 @@ pub fn localise(
     if depth.len() != w * h {
         return Vec::new();
     }
+    let ray = camera::Unprojection::new(pose, k);
     boxes
         .iter()
         .filter_map(|b| {
@@ -93,7 +94,7 @@ pub fn localise(
             let points: Vec<Point3> = samples
                 .iter()
                 .filter(|s| (s.0 - median_range).abs() <= config.max_spread_m)
-                .map(|&(d, u, v)| camera::unproject(pose, k, u as f64 + 0.5, v as f64 + 0.5, d))
+                .map(|&(d, u, v)| ray.at(u as f64 + 0.5, v as f64 + 0.5, d))
                 .collect();
             if points.len() < config.min_pixels {
                 return None;

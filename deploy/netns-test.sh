@@ -81,6 +81,8 @@ id = "netns-$$"
 [zenoh]
 router = "tls/10.77.0.1:7447"
 certs = "$dir/certs"
+# The namespaces share this host's /dev/shm, which separate hosts would not: the frames must cross the links.
+shared_memory_mb = 0
 
 [sim]
 step_period_ms = $PERIOD_MS

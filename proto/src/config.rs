@@ -43,11 +43,20 @@ pub struct ZenohSection {
     /// Required to open a session to a `tls/` router, refused with any other: a run is either secured on every
     /// link or explicitly not (`swarm run --insecure`).
     pub certs: Option<PathBuf>,
+    /// MiB of the shared-memory pool that carries large messages (the frames) to processes on the same host;
+    /// 0 sends everything over the links. See [`crate::net::NetConfig::shared_memory_mb`].
+    pub shared_memory_mb: u32,
 }
 
 impl Default for ZenohSection {
     fn default() -> Self {
-        Self { router: "tls/127.0.0.1:7447".into(), lease_ms: 1000, config: None, certs: None }
+        Self {
+            router: "tls/127.0.0.1:7447".into(),
+            lease_ms: 1000,
+            config: None,
+            certs: None,
+            shared_memory_mb: crate::net::SHARED_MEMORY_MB,
+        }
     }
 }
 
@@ -217,6 +226,13 @@ impl Common {
         }
         if !(1..=1_000_000).contains(&r.steps) {
             return Err(field_error("run.steps", format!("{} is outside 1..=1000000", r.steps)));
+        }
+        if self.zenoh.shared_memory_mb > crate::net::MAX_SHARED_MEMORY_MB {
+            let max = crate::net::MAX_SHARED_MEMORY_MB;
+            return Err(field_error(
+                "zenoh.shared_memory_mb",
+                format!("{} is above {max}", self.zenoh.shared_memory_mb),
+            ));
         }
         if !(100..=60_000).contains(&self.zenoh.lease_ms) {
             return Err(field_error("zenoh.lease_ms", format!("{} is outside 100..=60000", self.zenoh.lease_ms)));

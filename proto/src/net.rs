@@ -49,7 +49,22 @@ pub struct NetConfig {
     pub tls: Option<CertFiles>,
     /// The router's access-control list (`access_control` of a Zenoh configuration), see [`crate::security`].
     pub acl: Option<serde_json::Value>,
+    /// MiB of this process's pool for Zenoh's shared memory; 0 turns shared memory off.
+    ///
+    /// Where two ends of a link share a host, Zenoh copies a message above 3 kB (a frame) once into the sender's
+    /// pool and sends only a reference: the router forwards the reference, the agent reads the frame in place.
+    /// At 64 UAVs that took the router's CPU per UAV-step from 1.07 to 0.73 ms and the ratio to the ideal rate
+    /// from 0.72 to 0.77 (BENCHMARKS.md). Between hosts, and when the pool cannot be made, messages go over the
+    /// link as before. The pool is a file in `/dev/shm` that only the swarm's user can open (mode 0600), locked
+    /// in RAM: without CAP_IPC_LOCK, `ulimit -l` must allow it, or Zenoh logs one error and uses the links. A
+    /// process of the same user can read the frames in it — as it can read the swarm's private keys.
+    pub shared_memory_mb: u32,
 }
+
+/// The default pool: 16 MiB, 31 frames of 537.7 kB. More did not help at 64 UAVs.
+pub const SHARED_MEMORY_MB: u32 = 16;
+/// The largest pool a run's file may ask for.
+pub const MAX_SHARED_MEMORY_MB: u32 = 4096;
 
 impl Default for NetConfig {
     fn default() -> Self {
@@ -61,6 +76,7 @@ impl Default for NetConfig {
             zenoh_config: None,
             tls: None,
             acl: None,
+            shared_memory_mb: 0,
         }
     }
 }
@@ -73,6 +89,8 @@ pub enum NetError {
     BadEndpoint(String),
     #[error("lease must be within 100..=60000 ms, got {0}")]
     BadLease(u64),
+    #[error("the shared-memory pool must be at most {MAX_SHARED_MEMORY_MB} MiB, got {0}")]
+    BadSharedMemory(u32),
     #[error("zenoh configuration: {0}")]
     Zenoh(String),
     #[error("certificate of this process: {0} (make the swarm's certificates with `swarm certs`)")]
@@ -94,6 +112,9 @@ impl NetConfig {
         if !(100..=60_000).contains(&self.lease_ms) {
             return Err(NetError::BadLease(self.lease_ms));
         }
+        if self.shared_memory_mb > MAX_SHARED_MEMORY_MB {
+            return Err(NetError::BadSharedMemory(self.shared_memory_mb));
+        }
         Ok(())
     }
 
@@ -109,6 +130,7 @@ impl NetConfig {
             zenoh_config: z.config.clone(),
             tls: z.certs.as_ref().map(|dir| CertFiles::in_dir(dir, identity)),
             acl: None,
+            shared_memory_mb: z.shared_memory_mb,
         }
     }
 
@@ -161,6 +183,13 @@ impl NetConfig {
         config
             .insert_json5("transport/link/tx/queue/congestion_control/block/wait_before_close", &block_us)
             .map_err(z)?;
+        if self.shared_memory_mb == 0 {
+            config.insert_json5("transport/shared_memory/enabled", "false").map_err(z)?;
+        } else {
+            config.insert_json5("transport/shared_memory/enabled", "true").map_err(z)?;
+            let bytes = (u64::from(self.shared_memory_mb) << 20).to_string();
+            config.insert_json5("transport/shared_memory/transport_optimization/pool_size", &bytes).map_err(z)?;
+        }
         // Clients and peers keep trying to reach a restarted router or peer.
         config.insert_json5("connect/timeout_ms", "-1").map_err(z)?;
         config.insert_json5("connect/exit_on_failure", "false").map_err(z)?;
@@ -220,5 +249,18 @@ mod tests {
         c.lease_ms = 5;
         assert_eq!(c.validate(), Err(NetError::BadLease(5)));
         assert!(Mode::parse("router").is_ok() && Mode::parse("master").is_err());
+    }
+
+    #[test]
+    fn shared_memory_is_on_with_its_pool_or_off() {
+        let mut c = NetConfig { listen: vec!["tcp/127.0.0.1:7447".into()], ..Default::default() };
+        let on = |c: &NetConfig| c.zenoh().unwrap().get_json("transport/shared_memory/enabled").unwrap();
+        assert_eq!(on(&c), "false", "0 MiB is off");
+        c.shared_memory_mb = SHARED_MEMORY_MB;
+        assert_eq!(on(&c), "true");
+        let pool = c.zenoh().unwrap().get_json("transport/shared_memory/transport_optimization/pool_size").unwrap();
+        assert_eq!(pool, (16u64 << 20).to_string());
+        c.shared_memory_mb = MAX_SHARED_MEMORY_MB + 1;
+        assert_eq!(c.validate(), Err(NetError::BadSharedMemory(MAX_SHARED_MEMORY_MB + 1)));
     }
 }

@@ -136,6 +136,9 @@ pub struct NetArgs {
     /// The swarm's certificates (`swarm certs`): mutual TLS as this process's identity, on tls/ endpoints
     #[arg(long)]
     pub certs: Option<PathBuf>,
+    /// MiB of the shared-memory pool for large messages to processes on this host (0: off)
+    #[arg(long, default_value_t = crate::net::SHARED_MEMORY_MB)]
+    pub shared_memory_mb: u32,
 }
 
 impl NetArgs {
@@ -149,6 +152,7 @@ impl NetArgs {
             zenoh_config: self.zenoh_config.clone(),
             tls: self.certs.as_ref().map(|dir| crate::security::CertFiles::in_dir(dir, identity)),
             acl: None,
+            shared_memory_mb: self.shared_memory_mb,
         };
         config.validate()?;
         Ok(config)

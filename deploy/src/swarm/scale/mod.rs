@@ -64,6 +64,8 @@ pub struct ScalePlan {
     /// The `swarm` executable to run.
     pub swarm: PathBuf,
     pub insecure: bool,
+    /// Every message over the links, none through Zenoh's shared memory (`[zenoh] shared_memory_mb = 0`).
+    pub no_shared_memory: bool,
     /// After the sizes, one run that grows mid-run: `(start, more, at_step)` UAVs over area #3.
     pub grow: Option<(u32, u32, u64)>,
 }
@@ -74,6 +76,11 @@ pub fn bench(plan: &ScalePlan) -> anyhow::Result<Vec<ScaleRow>> {
         bail!("no sizes to run");
     }
     std::fs::create_dir_all(&plan.out).with_context(|| format!("cannot create {}", plan.out.display()))?;
+    let links_only = plan.out.join("links-only.toml");
+    if plan.no_shared_memory {
+        std::fs::write(&links_only, "[zenoh]\nshared_memory_mb = 0\n")
+            .with_context(|| format!("cannot write {}", links_only.display()))?;
+    }
     let mut rows = Vec::new();
     let sizes = plan.sizes.iter().map(|&n| (n, None));
     for (n, grow) in sizes.chain(plan.grow.map(|(n, more, at)| (n, Some((more, at))))) {
@@ -94,6 +101,9 @@ pub fn bench(plan: &ScalePlan) -> anyhow::Result<Vec<ScaleRow>> {
             .arg(&dir);
         if plan.insecure {
             cmd.arg("--insecure");
+        }
+        if plan.no_shared_memory {
+            cmd.arg("--config").arg(&links_only);
         }
         if let Some((more, at)) = grow {
             cmd.args(["--add-uavs", &more.to_string(), "--add-at-step", &at.to_string()]);
@@ -173,6 +183,10 @@ pub struct ScaleArgs {
     /// Run the swarms without TLS and access control (measures what security costs at scale)
     #[arg(long)]
     pub insecure: bool,
+    /// Send the frames over the links even on this host, not through Zenoh's shared memory (measures what it
+    /// saves)
+    #[arg(long)]
+    pub no_shared_memory: bool,
     /// After the sizes, a run that grows mid-run, START+MORE@STEP (over area #3, --steps steps); "none" for
     /// none
     #[arg(long, default_value = "64+16@20", value_parser = parse_grow)]
@@ -208,6 +222,7 @@ pub fn command(args: ScaleArgs) -> anyhow::Result<()> {
         out: args.out.clone(),
         swarm: std::env::current_exe()?,
         insecure: args.insecure,
+        no_shared_memory: args.no_shared_memory,
         grow: args.grow.0,
     };
     if let Some((_, _, at)) = plan.grow

@@ -66,8 +66,6 @@ pub async fn run(
     let _reports = forward_samples(session, keys.detections_all(), &inbox.sender(), Event::Report).await.map_err(z)?;
     let _alive =
         forward_liveliness(session, keys.alive_all(Role::Agent), &inbox.sender(), Event::Alive).await.map_err(z)?;
-    let mut publishers = convcao_proto::net::Publishers::new(session);
-    publishers.declare(keys.contributions()).await.map_err(|e| CoordinatorError::Zenoh(e.to_string()))?;
     let _token = session
         .liveliness()
         .declare_token(keys.alive(Role::Coordinator, 0))
@@ -106,9 +104,9 @@ pub async fn run(
                 }
             }
         };
-        finish(scored, &mut arrivals, &mut log, &mut publishers, &keys).await?;
+        finish(scored, &mut arrivals, &mut log, session, &keys).await?;
         if lockstep.ready() {
-            finish(lockstep.score(Instant::now()), &mut arrivals, &mut log, &mut publishers, &keys).await?;
+            finish(lockstep.score(Instant::now()), &mut arrivals, &mut log, session, &keys).await?;
         }
         if lockstep.done() {
             info!(steps = config.steps, "every step scored");
@@ -128,7 +126,7 @@ async fn finish(
     scored: Result<Option<Scored>, crate::score::ScoreError>,
     arrivals: &mut BTreeMap<(UavId, u64), u64>,
     log: &mut RunLog,
-    publishers: &mut convcao_proto::net::Publishers,
+    session: &zenoh::Session,
     keys: &Keys,
 ) -> Result<(), CoordinatorError> {
     let Scored { mut record, message } = match scored {
@@ -147,5 +145,7 @@ async fn finish(
     // What is kept is bounded like the reports themselves: only the next steps' (a restarted sim counts from 0).
     arrivals.retain(|&(_, step), _| step > record.step && step <= record.step + 1 + crate::lockstep::AHEAD_STEPS);
     log.append(&record)?;
-    publishers.put(keys.contributions(), message).await.map_err(|e| CoordinatorError::Zenoh(e.to_string()))
+    convcao_proto::net::publish(session, keys.contributions(), message)
+        .await
+        .map_err(|e| CoordinatorError::Zenoh(e.to_string()))
 }

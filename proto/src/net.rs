@@ -223,49 +223,6 @@ pub async fn publish(session: &zenoh::Session, key: String, payload: Vec<u8>) ->
     session.put(key, payload).congestion_control(zenoh::qos::CongestionControl::Block).express(true).await
 }
 
-/// The lockstep's publishers of one process, one declared per key and kept. A declared publisher costs every
-/// message less than [`publish`]: its key travels as a number the router resolves once, and once the router has
-/// told it who subscribes, a message nobody reads stays in the process. Until then it sends as [`publish`] does,
-/// so a first message is never lost. The router tells it only of the subscriptions the access control lets it
-/// hear of (`security::access_control`).
-///
-/// The agents and the coordinator use it, and declare theirs before their liveliness token. The sim-server does
-/// not: declaring its publishers while the agents' tokens were already up made its liveliness subscriber see
-/// every agent leave and come back a step later, in about one 16-UAV run in three (Zenoh 1.10).
-pub struct Publishers {
-    session: zenoh::Session,
-    by_key: std::collections::HashMap<String, zenoh::pubsub::Publisher<'static>>,
-}
-
-impl Publishers {
-    pub fn new(session: &zenoh::Session) -> Self {
-        Self { session: session.clone(), by_key: Default::default() }
-    }
-
-    /// Publishes as [`publish`] does (blocking under congestion, express), through `key`'s own publisher.
-    pub async fn put(&mut self, key: String, payload: Vec<u8>) -> Result<(), zenoh::Error> {
-        self.declare(key).await?.put(payload).await
-    }
-
-    /// `key`'s publisher, declared now if it is not yet. A process declares those it knows of before its
-    /// liveliness token, so that the router has settled them before the process counts as a member.
-    pub async fn declare(&mut self, key: String) -> Result<&zenoh::pubsub::Publisher<'static>, zenoh::Error> {
-        Ok(match self.by_key.entry(key) {
-            std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-            std::collections::hash_map::Entry::Vacant(e) => {
-                let key = self.session.declare_keyexpr(e.key().clone()).await?;
-                let publisher = self
-                    .session
-                    .declare_publisher(key)
-                    .congestion_control(zenoh::qos::CongestionControl::Block)
-                    .express(true)
-                    .await?;
-                e.insert(publisher)
-            }
-        })
-    }
-}
-
 /// Resolves on Ctrl-C or SIGTERM: how every process of the run is asked to stop.
 pub async fn shutdown_signal() {
     let Ok(mut term) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) else {

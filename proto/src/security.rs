@@ -18,7 +18,6 @@
 use crate::UavId;
 use crate::keys::{Keys, Role};
 use serde_json::{Value, json};
-use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 /// Agents of a secured run have ids below this (the router's list names each one; a run has at most 256 UAVs).
@@ -96,15 +95,13 @@ struct Grant {
 }
 
 impl Grant {
-    /// `told`: the others' subscriptions this identity learns of, those that can receive what it writes.
-    fn rules(&self, subject: &str, told: Vec<String>) -> Vec<Value> {
+    fn rules(&self, subject: &str) -> Vec<Value> {
         let id = |what: &str| format!("{subject}-{what}");
         let mut rules = Vec::new();
         if !self.writes.is_empty() {
-            // Its puts come in; the subscribers' declarations go out to it, so that its publishers know where
-            // to send (a declared publisher that is told of no subscriber sends nothing).
+            // Its puts come in; the subscribers' declarations go out to it (so it knows where to send).
             rules.push(rule(&id("put"), &["put"], &["ingress"], self.writes.clone()));
-            rules.push(rule(&id("put-interest"), &["declare_subscriber"], &["egress"], told));
+            rules.push(rule(&id("put-interest"), &["declare_subscriber"], &["egress"], self.writes.clone()));
         }
         if !self.reads.is_empty() {
             rules.push(rule(&id("sub"), &["declare_subscriber"], &["ingress"], self.reads.clone()));
@@ -165,36 +162,15 @@ fn grant(keys: &Keys, identity: Identity) -> Grant {
 pub fn access_control(keys: &Keys, max_agents: u32) -> Value {
     let (mut rules, mut subjects, mut policies) = (Vec::new(), Vec::new(), Vec::new());
     let fixed = [Identity::Launcher, Identity::Sim, Identity::Coordinator, Identity::Viewer];
-    let identities: Vec<Identity> = fixed.into_iter().chain((0..max_agents).map(Identity::Agent)).collect();
-    // Every identity's subscriptions, once, for what each writer is told of (agents' are alike but for the id).
-    let reads: BTreeSet<String> = identities.iter().flat_map(|&i| grant(keys, i).reads).collect();
-    for &identity in &identities {
+    for identity in fixed.into_iter().chain((0..max_agents).map(Identity::Agent)) {
         let name = identity.common_name();
-        let granted = grant(keys, identity);
-        let told = told_of(&granted.writes, &reads);
-        let granted = granted.rules(&name, told);
+        let granted = grant(keys, identity).rules(&name);
         let ids: Vec<Value> = granted.iter().map(|r| r["id"].clone()).collect();
         rules.extend(granted);
         subjects.push(json!({ "id": name, "cert_common_names": [name] }));
         policies.push(json!({ "id": name, "rules": ids, "subjects": [name] }));
     }
     json!({ "enabled": true, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies })
-}
-
-/// The subscriptions among `reads` that intersect `writes`, and `writes` themselves: what a writer's
-/// publishers must hear of. A subscription such as `uav/*/detections` is no single agent's key, so it is not
-/// included in any agent's `uav/<id>/**`: a rule on the writes alone would hide it from every agent.
-fn told_of(writes: &[String], reads: &BTreeSet<String>) -> Vec<String> {
-    let expr = |k: &str| zenoh::key_expr::OwnedKeyExpr::new(k).ok();
-    let writes_ke: Vec<_> = writes.iter().filter_map(|w| expr(w)).collect();
-    let mut told: Vec<String> = writes.to_vec();
-    for read in reads {
-        let hears = expr(read).is_some_and(|r| writes_ke.iter().any(|w| w.intersects(&r)));
-        if hears && !writes_ke.iter().any(|w| expr(read).is_some_and(|r| w.includes(&r))) {
-            told.push(read.clone());
-        }
-    }
-    told
 }
 
 #[cfg(test)]
@@ -232,15 +208,6 @@ mod tests {
             vec![keys.contributions(), keys.detections_all()],
             "a viewer reads the scores and the reports, no frame"
         );
-        // A writer hears of the subscriptions that can receive its writes, and of no others: the coordinator's
-        // and the sim's `uav/*/…` for an agent, though no agent's subtree includes them.
-        let told = allowed(&acl, "agent-1", "declare_subscriber", "egress");
-        for key in [keys.detections_all(), keys.commands_all(), keys.spawns_all(), keys.despawns_all()] {
-            assert!(told.contains(&key), "{key} in {told:?}");
-        }
-        assert!(told.iter().all(|k| k.contains("/uav/")), "{told:?}");
-        assert!(!told.iter().any(|k| k.contains("/sim/")), "nothing of the sim's subtree: {told:?}");
-        assert_eq!(allowed(&acl, "coordinator", "declare_subscriber", "egress"), vec!["convcao/r/coordinator/**"]);
         // The keys the processes actually use fall where their writers may write.
         let agent_puts = allowed(&acl, "agent-2", "put", "ingress");
         for key in [keys.command(UavId(2)), keys.detections(UavId(2)), keys.spawn(UavId(2)), keys.despawn(UavId(2))] {

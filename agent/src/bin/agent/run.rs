@@ -8,7 +8,7 @@ use convcao_agent::detect::OnnxDetector;
 use convcao_agent::{AgentFile, AgentNode, AgentTimes, FrameOutcome, StepLine};
 use convcao_proto::keys::{Keys, Role, RunName};
 use convcao_proto::messages::{SensorFrame, SpawnRequest, StepContributions};
-use convcao_proto::net::{Publishers, publish};
+use convcao_proto::net::publish;
 use convcao_proto::process::{
     Inbox, RunFileArgs, forward_samples, open_session, runtime, thread_cpu_ms, wall_clock_us,
 };
@@ -107,17 +107,13 @@ impl Shell {
         let _deltas =
             forward_samples(session, self.keys.contributions(), &inbox.sender(), Event::Contributions).await?;
         refuse_duplicate(session, &self.keys.alive(Role::Agent, uav.0)).await?;
-        let z = |e: zenoh::Error| anyhow::anyhow!("cannot publish: {e}");
-        let mut publishers = Publishers::new(session);
-        for key in [self.keys.detections(uav), self.keys.command(uav)] {
-            publishers.declare(key).await.map_err(z)?;
-        }
         let _token = session
             .liveliness()
             .declare_token(self.keys.alive(Role::Agent, uav.0))
             .await
             .map_err(|e| anyhow::anyhow!("cannot declare the liveliness token: {e}"))?;
         let spawn = encode(&SpawnRequest { uav, slot: None, start: None });
+        let z = |e: zenoh::Error| anyhow::anyhow!("cannot publish: {e}");
         publish(session, self.keys.spawn(uav), spawn.clone()).await.map_err(z)?;
         info!(%uav, "asked for its UAV");
         let stop = convcao_proto::net::shutdown_signal();
@@ -160,7 +156,7 @@ impl Shell {
             let (detect_ms, detect_cpu_ms) = (started.elapsed().as_secs_f64() * 1e3, thread_cpu_ms() - cpu);
             let report = encode(&report);
             let report_bytes = report.len();
-            publishers.put(self.keys.detections(uav), report).await.map_err(z)?;
+            publish(session, self.keys.detections(uav), report).await.map_err(z)?;
             let published = Instant::now();
             let report_us = wall_clock_us();
             let mut times =
@@ -203,7 +199,7 @@ impl Shell {
             let Some((command, line)) = self.node.decide() else { continue };
             let command = encode(&command);
             times.command_bytes = command.len();
-            publishers.put(self.keys.command(uav), command).await.map_err(z)?;
+            publish(session, self.keys.command(uav), command).await.map_err(z)?;
             times.command_us = Some(wall_clock_us());
             self.write_log(StepLine {
                 detect_ms,

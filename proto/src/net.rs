@@ -53,8 +53,8 @@ pub struct NetConfig {
     ///
     /// Where two ends of a link share a host, Zenoh copies a message above 3 kB (a frame) once into the sender's
     /// pool and sends only a reference: the router forwards the reference, the agent reads the frame in place.
-    /// At 64 UAVs that took the router's CPU per UAV-step from 1.07 to 0.73 ms and the ratio to the ideal rate
-    /// from 0.72 to 0.77 (BENCHMARKS.md). Between hosts, and when the pool cannot be made, messages go over the
+    /// At 64 UAVs that took the router's CPU per UAV-step from 1.07 to 0.74 ms and the ratio to the ideal rate
+    /// from 0.72 to 0.78 (BENCHMARKS.md). Between hosts, and when the pool cannot be made, messages go over the
     /// link as before. The pool is a file in `/dev/shm` that only the swarm's user can open (mode 0600), locked
     /// in RAM: without CAP_IPC_LOCK, `ulimit -l` must allow it, or Zenoh logs one error and uses the links. A
     /// process of the same user can read the frames in it — as it can read the swarm's private keys.

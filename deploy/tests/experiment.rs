@@ -1,6 +1,7 @@
 //! `swarm experiment` as a user runs it: the quick suite produces every figure, the report and the figures'
 //! numbers; a single condition writes its per-run logs and its final J per seed; a second invocation resumes
-//! (runs nothing again) and a bad argument is refused.
+//! (runs nothing again), an earlier run of a baseline is reused only once it reproduces, and a bad argument is
+//! refused.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -69,4 +70,55 @@ fn a_single_condition_writes_its_runs_and_resumes() {
     assert!(ok && log.contains("matched"), "{log}");
     let (ok, err) = swarm(&["experiment", "--policy", "stay", "--seeds", "9..3", "--out", dir]);
     assert!(!ok && err.contains("--seeds"), "{err}");
+}
+
+#[test]
+fn a_baseline_is_reused_only_when_its_first_seed_reproduces() {
+    let first = scratch("reuse-from");
+    let args = ["experiment", "--policy", "stay", "--area", "1", "--uavs", "2", "--steps", "5", "--seeds", "0,1,2"];
+    let (ok, log) = swarm(&[&args[..], &["--out", first.to_str().unwrap(), "--quiet"]].concat());
+    assert!(ok, "{log}");
+    let stored = first.join("j.csv");
+    assert_eq!(std::fs::read_to_string(&stored).unwrap().lines().count(), 4, "a header and one line per run");
+
+    let again = scratch("reuse-to");
+    let reuse = ["--reuse", stored.to_str().unwrap(), "--quiet"];
+    let (ok, log) = swarm(&[&args[..], &["--out", again.to_str().unwrap()], &reuse[..]].concat());
+    assert!(ok && log.contains("3 reused after flying 1 again"), "{log}");
+    assert!(again.join("runs/stay-a1-n2/seed-0").is_dir() && !again.join("runs/stay-a1-n2/seed-1").exists());
+    let final_csv = |dir: &Path| std::fs::read_to_string(dir.join("final.csv")).unwrap();
+    assert_eq!(final_csv(&again), final_csv(&first), "the reused runs' figures are the stored ones");
+
+    // One J value changed in the last digit: the check run no longer matches and nothing is reused.
+    let text = std::fs::read_to_string(&stored).unwrap();
+    let line = text.lines().nth(1).unwrap();
+    let (head, j) = line.rsplit_once(',').unwrap();
+    let mut values: Vec<f64> = j.split(';').map(|v| v.parse().unwrap()).collect();
+    values[3] = f64::from_bits(values[3].to_bits() + 1);
+    let changed: Vec<String> = values.iter().map(|v| format!("{v:?}")).collect();
+    let tampered = first.join("tampered.csv");
+    std::fs::write(&tampered, text.replace(line, &format!("{head},{}", changed.join(";")))).unwrap();
+    let elsewhere = scratch("reuse-stale");
+    let (ok, err) = swarm(
+        &[&args[..], &["--out", elsewhere.to_str().unwrap(), "--quiet", "--reuse", tampered.to_str().unwrap()]]
+            .concat(),
+    );
+    assert!(!ok && err.contains("stale") && err.contains("stay-a1-n2 seed 0: J(3)"), "{err}");
+    // ConvCAO itself is never taken from the file: it is what a change is tried on.
+    let (ok, err) = swarm(&[
+        "experiment",
+        "--policy",
+        "convcao",
+        "--uavs",
+        "2",
+        "--steps",
+        "5",
+        "--seeds",
+        "0",
+        "--out",
+        elsewhere.to_str().unwrap(),
+        "--reuse",
+        stored.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("none of these conditions' baselines"), "{err}");
 }

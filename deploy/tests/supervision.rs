@@ -1,5 +1,6 @@
 //! The launcher as its user's shell sees it: `swarm run` killed with SIGKILL takes every process of the run with
-//! it, and a run whose agents all die ends with a non-zero exit and a message that says so, not a success.
+//! it, and a run whose agents all die ends with a non-zero exit and a message that says so, not a success —
+//! naming each agent that failed and why.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -128,6 +129,32 @@ fn a_run_whose_agents_all_die_fails_and_says_why() {
     eprintln!("the launcher ended {:.1} s after the agents: {status}\n{err}", killed.elapsed().as_secs_f64());
     assert!(!status.success(), "a run nobody flew to its end was reported as a success");
     assert!(err.contains("no live agent"), "the message does not say why: {err}");
+    assert!(
+        err.contains("2 agent(s) of this launcher failed") && err.contains("agent-0 (signal: 9"),
+        "the message does not name the killed agents: {err}"
+    );
     let steps = logged_steps(&dir);
     assert!((3..100_000).contains(&steps), "{steps} steps logged");
+}
+
+/// Until this was handled, agents that could not start left the user with the sim-server's "no live agent" a
+/// minute later and nothing about the agents; the launcher now warns as each one fails and names the reason.
+#[test]
+fn agents_that_cannot_start_are_named_with_their_reason() {
+    let dir = scratch("badmodel");
+    let model = dir.join("garbage.onnx");
+    std::fs::write(&model, b"not an ONNX graph").unwrap();
+    let card = Path::new(env!("CARGO_MANIFEST_DIR")).join("../agent/models/simdet-v1.json");
+    std::fs::copy(card, dir.join("garbage.json")).unwrap();
+    let extra =
+        format!("[detector]\nmodel = \"{}\"\n\n[timeouts]\nstart_ms = 5000\nempty_ms = 2000\n", model.display());
+    let launcher = launch(&dir, "badmodel", 2, &extra);
+    let out = launcher.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a run whose agents never started was reported as a success");
+    assert!(err.contains("an agent failed: agent: cannot load the detector"), "no warning as they failed: {err}");
+    for id in 0..2 {
+        assert!(err.contains(&format!("agent-{id} (exit status: 1)")), "agent {id} is not named: {err}");
+    }
+    assert!(err.contains("not a loadable ONNX model"), "the reason is not given: {err}");
 }

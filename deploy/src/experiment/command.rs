@@ -2,6 +2,7 @@
 //! in-process and written out as per-run logs, CSVs, `summary.json`, the figures and `REPORT.md`.
 
 use super::report::{self, ConditionRuns};
+use super::reuse;
 use super::suite::{self, Suite};
 use super::{Condition, Policy, plots};
 use crate::swarm::config::SwarmFile;
@@ -34,6 +35,11 @@ pub struct ExperimentArgs {
     /// Output directory; finished runs in it are not run again
     #[arg(long)]
     out: PathBuf,
+    /// An earlier suite's j.csv: take the runs of the baselines (stay, random walk, semi-exhaustive, ConvCAO in
+    /// the paper's form) from it instead of flying them again, once each one's first seed, flown again, gives the
+    /// same J(k) bit for bit (one differing step stops the run: the code flies that baseline differently now)
+    #[arg(long)]
+    reuse: Option<PathBuf>,
     /// Worker threads, one run each at a time
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=64))]
     workers: u64,
@@ -83,26 +89,80 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
     };
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let started = std::time::Instant::now();
-    let ran = suite::execute(&base, &conditions, &args.out, args.workers as usize, !args.quiet)?;
-    let all = report::load(&args.out, &conditions)?;
-    write_results(&args.out, &all, args.suite.is_some())?;
+    let (workers, progress) = (args.workers as usize, !args.quiet);
+    // The reused conditions' first seeds are flown in the same pool as everything else (longest first); the
+    // check comes after, and a failed check leaves the other runs finished under --out for the next try.
+    let (stored, reused) = match &args.reuse {
+        Some(path) => plan_reuse(path, &conditions)?,
+        None => (reuse::Stored::new(), Vec::new()),
+    };
+    let checks: Vec<Condition> =
+        reused.iter().map(|c| Condition { seeds: c.seeds[..1].to_vec(), ..c.clone() }).collect();
+    let flown: Vec<Condition> = conditions.iter().filter(|c| !reused.contains(c)).cloned().collect();
+    let ran = suite::execute(&base, &[&flown[..], &checks[..]].concat(), &args.out, workers, progress)?;
+    if let Some(path) = &args.reuse {
+        reuse::check(&report::load(&args.out, &checks)?, &stored)
+            .map_err(|e| anyhow::anyhow!("--reuse {}: {e}", path.display()))?;
+    }
+    let mut flown_runs = report::load(&args.out, &flown)?.into_iter();
+    let all: Vec<ConditionRuns> = conditions
+        .iter()
+        .map(|c| if reused.contains(c) { Some(reuse::runs_of(c, &stored)) } else { flown_runs.next() })
+        .collect::<Option<_>>()
+        .context("a condition's runs went missing")?;
+    let note = args.reuse.as_ref().map(|path| reuse_note(path, &reused));
+    write_results(&args.out, &all, args.suite.is_some(), note.as_deref())?;
     let total: usize = all.iter().map(|c| c.runs.len()).sum();
+    let taken: usize = reused.iter().map(|c| c.seeds.len()).sum();
+    let reuse = if reused.is_empty() {
+        String::new()
+    } else {
+        format!(", {taken} reused after flying {} again to check them", checks.len())
+    };
+    let asked: usize = flown.iter().chain(&checks).map(|c| c.seeds.len()).sum();
     println!(
-        "{total} runs ({ran} run now, {} found finished) in {:.0} s; results in {}",
-        total - ran,
+        "{total} runs ({ran} run now, {} found finished{reuse}) in {:.0} s; results in {}",
+        asked - ran,
         started.elapsed().as_secs_f64(),
         args.out.display()
     );
     Ok(())
 }
 
+/// The stored runs of `path`, and the conditions it lets this experiment reuse (at least one).
+fn plan_reuse(path: &Path, conditions: &[Condition]) -> anyhow::Result<(reuse::Stored, Vec<Condition>)> {
+    let stored = reuse::read(path)?;
+    let reused: Vec<Condition> = reuse::reusable(conditions, &stored).into_iter().cloned().collect();
+    if reused.is_empty() {
+        bail!("--reuse {}: it holds every seed of none of these conditions' baselines", path.display());
+    }
+    eprintln!(
+        "reusing {} conditions from {} once each one's first seed, flown again, gives the same J",
+        reused.len(),
+        path.display()
+    );
+    Ok((stored, reused))
+}
+
+/// What REPORT.md says of the reused conditions.
+fn reuse_note(path: &Path, reused: &[Condition]) -> String {
+    let ids: Vec<String> = reused.iter().map(|c| format!("`{}`", c.id())).collect();
+    format!(
+        "The runs of {} were taken from an earlier suite's `{}` (`--reuse`) after each condition's first seed, flown \
+         again by this code, gave the same J(k) at every step, bit for bit; only those check runs have logs under `runs/`.",
+        ids.join(", "),
+        path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned())
+    )
+}
+
 /// The CSVs, `summary.json`, the figures and (for a suite) `REPORT.md`.
-fn write_results(out: &Path, all: &[ConditionRuns], suite: bool) -> anyhow::Result<()> {
+fn write_results(out: &Path, all: &[ConditionRuns], suite: bool, reuse_note: Option<&str>) -> anyhow::Result<()> {
     let write = |name: &str, text: String| {
         std::fs::write(out.join(name), text).with_context(|| format!("cannot write {}", out.join(name).display()))
     };
     write("final.csv", report::final_csv(all))?;
     write("curves.csv", report::curves_csv(all))?;
+    write(reuse::FILE, reuse::j_csv(all))?;
     let conditions: serde_json::Map<String, serde_json::Value> = all
         .iter()
         .map(|c| {
@@ -124,7 +184,7 @@ fn write_results(out: &Path, all: &[ConditionRuns], suite: bool) -> anyhow::Resu
     write("summary.json", serde_json::to_string_pretty(&summary)? + "\n")?;
     plots::all(out, all)?;
     if suite {
-        write("REPORT.md", super::report_md::render(all))?;
+        write("REPORT.md", super::report_md::render(all, reuse_note))?;
     }
     Ok(())
 }

@@ -11,6 +11,7 @@ pub mod fly;
 pub mod plots;
 pub mod report;
 pub mod report_md;
+pub mod reuse;
 pub mod semi_exhaustive;
 pub mod suite;
 

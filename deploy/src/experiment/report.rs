@@ -46,14 +46,21 @@ pub fn median(mut v: Vec<f64>) -> f64 {
 
 impl RunSummary {
     pub fn of(seed: u64, records: &[StepRecord]) -> Self {
-        let j: Vec<f64> = records.iter().map(|r| r.j).collect();
-        let tail = |n: usize| &j[j.len().saturating_sub(n)..];
         let late_from = records.len().saturating_sub(100);
+        Self {
+            late_poses: records[late_from..].iter().flat_map(|r| r.uavs.iter().map(|u| (u.pose.x, u.pose.y))).collect(),
+            ..Self::from_j(seed, records.iter().map(|r| r.j).collect())
+        }
+    }
+
+    /// A run known only by its J(k) (one reused from an earlier suite): no poses.
+    pub fn from_j(seed: u64, j: Vec<f64>) -> Self {
+        let tail = |n: usize| &j[j.len().saturating_sub(n)..];
         Self {
             seed,
             final_j: mean(tail(FINAL_STEPS)),
             first_j: mean(&j[..j.len().min(FIRST_STEPS)]),
-            late_poses: records[late_from..].iter().flat_map(|r| r.uavs.iter().map(|u| (u.pose.x, u.pose.y))).collect(),
+            late_poses: Vec::new(),
             j,
         }
     }

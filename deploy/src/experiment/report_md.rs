@@ -55,14 +55,19 @@ per-seed median ratios 1.06 / 0.98 / 0.99), a relocation threshold of 0.4 (no ch
 view model that scored candidates by the UAV's own detections of the last 5 steps they would keep in frame \
 unseen by the others (weight 1: +2 % / −3 % / +0.5 %; weight 3: +2 % / −1 % / −7 %; removed). What \
 separates ConvCAO from the semi-exhaustive search in this city is how fast and how high one UAV climbs its own \
-noisy objective, not UAVs wasted on shared ground. `[algorithm] preset = \"paper\"` selects the paper's method \
+noisy objective, not UAVs wasted on shared ground. Area #3, the weakest, on development seeds 100–131 (mean final J 59.19 with the defaults; none kept): \
+ρ = 6.5 m 59.66, α(k) = 1 throughout 58.12, ψ̄ = 15° 59.50, samples weighted by their distance from the current \
+pose (exp(−d²/2h²): h = 10 m 59.48, h = 20 m 58.26, h = 15 m with T = 120 58.02), optimism in the choice \
+(Ĵ_i + κ × the fit's standard error: κ = 0.3 58.44, κ = 1 54.91), and a Δ over still objects only (m_i counting \
+only objects some UAV saw within 1.5 m at k−1: 55.90; 3 m: 53.81). `[algorithm] preset = \"paper\"` selects the paper's method \
 (Algorithms 1 and 2) in one line.";
 
 fn opt(v: Option<f64>) -> String {
     v.map_or("—".into(), |v| format!("{v:.2}"))
 }
 
-pub fn render(all: &[ConditionRuns]) -> String {
+/// `reuse_note`: how runs taken from an earlier suite were checked (`swarm experiment --reuse`).
+pub fn render(all: &[ConditionRuns], reuse_note: Option<&str>) -> String {
     let mut s = String::new();
     let runs: usize = all.iter().map(|c| c.runs.len()).sum();
     let _ = writeln!(s, "# The swarm in the city: ConvCAO against its baselines\n");
@@ -75,6 +80,9 @@ pub fn render(all: &[ConditionRuns]) -> String {
          of the mean curve reaches 90 % of its final value. The worlds differ from the paper's (a procedural CPU city \
          and a detector trained on it, not AirSim's CityEnv and YOLOv3), so compare ratios, not absolute J.\n"
     );
+    if let Some(note) = reuse_note {
+        let _ = writeln!(s, "{note}\n");
+    }
     let _ = writeln!(s, "## Per area, 4 UAVs\n");
     let _ = writeln!(
         s,
@@ -138,7 +146,8 @@ pub fn render(all: &[ConditionRuns]) -> String {
     }
     let _ = writeln!(
         s,
-        "Data: `final.csv` (one line per run), `curves.csv` (mean and std of J per condition and step), `summary.json`; per-run logs under `runs/` (each replays with `swarm replay`)."
+        "Data: `final.csv` (one line per run), `curves.csv` (mean and std of J per condition and step), `j.csv` (every run's J(k), exactly: what `--reuse` reads), `summary.json`; per-run logs under `runs/` (each replays with `swarm replay`)."
     );
+
     s
 }

@@ -128,6 +128,9 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
     let stall = Duration::from_millis(file.timeouts.start_ms + 30_000);
     let ctrl_c = convcao_proto::net::shutdown_signal();
     tokio::pin!(ctrl_c);
+    // Agents of this launcher that failed, each with the last line of its log: the run may go on without them
+    // (another host's agents can still join), but the user is told at once, and again if the run fails.
+    let mut failed_agents: Vec<String> = Vec::new();
     let outcome: Result<(), String> = loop {
         tokio::select! {
             _ = &mut ctrl_c => break Err("interrupted (Ctrl-C or SIGTERM): the swarm was stopped".to_string()),
@@ -155,6 +158,13 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
                 }
             }
         }
+        for (name, status) in procs.ended_agents() {
+            if !status.success() {
+                let why = last_log_line(&out.join("logs").join(format!("{name}.log")));
+                bar.suspend(|| tracing::warn!(agent = %name, %status, "an agent failed: {why}"));
+                failed_agents.push(format!("{name} ({status}): {why}"));
+            }
+        }
         let ended = ["sim-server", "coordinator"].into_iter().find_map(|n| procs.exited(n).map(|s| (n, s)));
         if let Some((name, status)) = ended {
             // The coordinator ends right after publishing the last step, which may still be on its way here.
@@ -173,6 +183,7 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
         }
     };
     bar.finish_and_clear();
+    let outcome = outcome.map_err(|e| with_failed_agents(e, &failed_agents));
     // The processes end by themselves after the last step; give them a moment, then stop the rest.
     if outcome.is_ok() {
         procs.wait_all(Duration::from_secs(10));
@@ -242,6 +253,27 @@ pub fn rewrite_report(out: &Path) -> anyhow::Result<PathBuf> {
 /// The last step in the run log, if any.
 fn last_logged_step(out: &Path) -> Option<u64> {
     RunLog::open(&out.join("run.jsonl")).ok()?.1.last().map(|r| r.step)
+}
+
+/// The last non-empty line of a process's log ("(empty log)" when there is none).
+fn last_log_line(log: &Path) -> String {
+    std::fs::read_to_string(log)
+        .ok()
+        .and_then(|t| t.lines().rev().find(|l| !l.trim().is_empty()).map(str::to_owned))
+        .unwrap_or_else(|| "(empty log)".to_owned())
+}
+
+/// A failed run's message, with the agents that failed before it (at most five named).
+fn with_failed_agents(message: String, failed: &[String]) -> String {
+    if failed.is_empty() {
+        return message;
+    }
+    let mut listed: Vec<&str> = failed.iter().take(5).map(String::as_str).collect();
+    let more = format!("… and {} more", failed.len().saturating_sub(5));
+    if failed.len() > 5 {
+        listed.push(&more);
+    }
+    format!("{message}\n{} agent(s) of this launcher failed before that:\n  {}", failed.len(), listed.join("\n  "))
 }
 
 /// A process the run cannot go on without ended before the last step.

@@ -164,6 +164,12 @@ impl Processes {
         Some(status)
     }
 
+    /// The agents that have ended since the last call, with their exit status (they are then forgotten).
+    pub fn ended_agents(&mut self) -> Vec<(String, ExitStatus)> {
+        let agents: Vec<String> = self.children.keys().filter(|n| n.starts_with("agent-")).cloned().collect();
+        agents.into_iter().filter_map(|n| self.exited(&n).map(|s| (n, s))).collect()
+    }
+
     pub fn running(&mut self) -> Vec<String> {
         let names: Vec<String> = self.children.keys().cloned().collect();
         names

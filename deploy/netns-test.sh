@@ -10,9 +10,10 @@
 # its own certificates, as a real one would; each agent runs from its `swarm bundle`). At step 10 host C's link is
 # cut for 5 s (`ip link set … down`), then restored: the cut must be noticed (steps without C's agents), C's
 # agents must come back, the run must reach its last step, and every process must end by itself. How long the
-# swarm paused and whether host D stepped alone are printed, not asserted: while the cut link is still open the
-# router can still stall, in about one run of five (deploy/HOSTS.md). Everything this makes (namespaces, links, processes, files) goes again on exit, failure
-# included, and it sends traffic only between the addresses it gave its own links.
+# swarm paused and whether host D stepped alone are printed, not asserted: until the TLS link's close was bounded
+# (deploy/vendor/README.md) the router stalled while the cut link was open in about one run of four, and none of
+# twelve since, in release builds (deploy/HOSTS.md). Everything this makes (namespaces, links, processes, files)
+# goes again on exit, failure included, and it sends traffic only between the addresses it gave its own links.
 #
 # Needs root (CI runs as root) and the debug binaries (`cargo test --workspace` builds them; BIN=DIR for others).
 # Skips with a message where the machine refuses network namespaces.

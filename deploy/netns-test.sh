@@ -9,11 +9,12 @@
 # A secured 50-step run, paced at 0.3 s a step (mutual TLS, the router's access-control list; each host gets only
 # its own certificates, as a real one would; each agent runs from its `swarm bundle`). At step 10 host C's link is
 # cut for 5 s (`ip link set … down`), then restored: the cut must be noticed (steps without C's agents), C's
-# agents must come back, the run must reach its last step, and every process must end by itself. How long the
-# swarm paused and whether host D stepped alone are printed, not asserted: until the TLS link's close was bounded
-# (deploy/vendor/README.md) the router stalled while the cut link was open in about one run of four, and none of
-# twelve since, in release builds (deploy/HOSTS.md). Everything this makes (namespaces, links, processes, files)
-# goes again on exit, failure included, and it sends traffic only between the addresses it gave its own links.
+# agents must come back, host D's agents must go on stepping while C is away (at least 3 steps of the 5 s cut),
+# the run must reach its last step, and every process must end by itself. Until the TLS link's close was bounded
+# (deploy/vendor/README.md) the router stalled while the cut link was open in about one run of four (1 step
+# during the cut); since, 9–15 steps in 20 runs of 20, release and debug (deploy/HOSTS.md). The longest pause is
+# printed. Everything this makes (namespaces, links, processes, files) goes again on exit, failure included, and
+# it sends traffic only between the addresses it gave its own links.
 #
 # Needs root (CI runs as root) and the debug binaries (`cargo test --workspace` builds them; BIN=DIR for others).
 # Skips with a message where the machine refuses network namespaces.
@@ -158,7 +159,7 @@ assert cut, "no step ran without host C's agents: the cut was not noticed"
 assert all(m == [0, 1, 2, 3] for m in members[-5:]), f"host C's agents did not come back: {members[-5:]}"
 assert all(r["run_id"].startswith("netns-") for r in records)
 alone = [i for i in cut if members[i] == [2, 3]]
-# Not asserted yet, reported: while the cut link is still open the router can stall (see deploy/HOSTS.md).
+assert during >= 3, f"only {during} steps while host C was cut off: the router stalled (deploy/HOSTS.md)"
 print(f"netns-test: {steps} steps; host C's agents out at steps {cut[0]}..{cut[-1]} and back for good from step "
       f"{cut[-1] + 1}; {during} steps during the cut, {len(alone)} with host D's agents alone; longest "
       f"pause between steps {gap:.1f} s")

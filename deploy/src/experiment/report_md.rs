@@ -56,7 +56,7 @@ view model that scored candidates by the UAV's own detections of the last 5 step
 unseen by the others (weight 1: +2 % / −3 % / +0.5 %; weight 3: +2 % / −1 % / −7 %; removed). What \
 separates ConvCAO from the semi-exhaustive search in this city is how fast and how high one UAV climbs its own \
 noisy objective, not UAVs wasted on shared ground. Area #3, the weakest, on development seeds 100–131 (mean final J 59.19 with the defaults; none kept): \
-ρ = 6.5 m 59.66, α(k) = 1 throughout 58.12, ψ̄ = 15° 59.50, samples weighted by their distance from the current \
+ρ = 6.5 m 59.66, α(k) = 1 throughout 58.12, ψ̄ = 15° 59.50, T = 90 58.88, m = 80 candidates 58.32, samples weighted by their distance from the current \
 pose (exp(−d²/2h²): h = 10 m 59.48, h = 20 m 58.26, h = 15 m with T = 120 58.02), optimism in the choice \
 (Ĵ_i + κ × the fit's standard error: κ = 0.3 58.44, κ = 1 54.91), and a Δ over still objects only (m_i counting \
 only objects some UAV saw within 1.5 m at k−1: 55.90; 3 m: 53.81). `[algorithm] preset = \"paper\"` selects the paper's method \

@@ -172,6 +172,7 @@ pub const PRESETS: &[(&str, &str)] = &[
 [algorithm]
 window = 30
 step_m = 3.5
+ridge_selection = "fixed"
 relocation = { enabled = false }
 
 [coordinator]

@@ -13,8 +13,20 @@
 //! on count less.
 
 use super::basis::Basis;
+use super::gcv;
 use convcao_proto::MonitorPose;
 use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+/// The ridge λ of the fit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Ridge {
+    /// λ per sample, fixed; 0 for minimum-norm least squares.
+    Fixed(f64),
+    /// Chosen per fit by generalised cross-validation ([`gcv`]).
+    Gcv,
+}
 
 /// Ĵ_i(x) = θ*ᵀφ(x) + mean(J_i) over the window.
 #[derive(Debug, Clone)]
@@ -27,11 +39,11 @@ pub struct Estimator {
 impl Estimator {
     /// Fits θ to `samples` (pose, J_i). An empty window gives the zero estimator.
     pub fn fit(basis: Basis, samples: &[(MonitorPose, f64)], ridge: f64) -> Self {
-        Self::fit_weighted(basis, samples, None, ridge)
+        Self::fit_weighted(basis, samples, None, Ridge::Fixed(ridge))
     }
 
     /// [`Estimator::fit`] with sample `ℓ` weighted by `weights[ℓ]` (positive; all 1 when `None`).
-    pub fn fit_weighted(basis: Basis, samples: &[(MonitorPose, f64)], weights: Option<&[f64]>, ridge: f64) -> Self {
+    pub fn fit_weighted(basis: Basis, samples: &[(MonitorPose, f64)], weights: Option<&[f64]>, ridge: Ridge) -> Self {
         let (n, p) = (samples.len(), basis.len());
         if n == 0 {
             return Self { theta: DVector::zeros(p), basis, offset: 0.0 };
@@ -52,8 +64,12 @@ impl Estimator {
         // weights' sum instead of n.
         let y = DVector::from_iterator(n, samples.iter().enumerate().map(|(r, s)| w(r).sqrt() * (s.1 - offset)));
         let n = total;
-        let theta = if ridge > 0.0 { ridge_solve(&phi, &y, n * ridge) } else { None }
-            .unwrap_or_else(|| min_norm_solve(phi, &y));
+        let theta = match ridge {
+            Ridge::Fixed(ridge) if ridge > 0.0 => ridge_solve(&phi, &y, n * ridge),
+            Ridge::Fixed(_) => None,
+            Ridge::Gcv => gcv_solve(&phi, &y, &(0..samples.len()).map(w).collect::<Vec<_>>()),
+        }
+        .unwrap_or_else(|| min_norm_solve(phi, &y));
         Self { basis, theta, offset }
     }
 
@@ -78,6 +94,23 @@ fn ridge_solve(phi: &DMatrix<f64>, y: &DVector<f64>, lambda: f64) -> Option<DVec
     normal[(0, 0)] += 1e-12 * lambda.max(1.0);
     let rhs = phi.tr_mul(y);
     normal.cholesky().map(|c| c.solve(&rhs)).filter(|t| t.iter().all(|v| v.is_finite()))
+}
+
+/// The GCV fit with the constant (column 0 of `phi`, rows scaled by √w) left unpenalised: the other columns are
+/// centred on their weighted means, fitted, and the constant takes up the means.
+fn gcv_solve(phi: &DMatrix<f64>, y: &DVector<f64>, weights: &[f64]) -> Option<DVector<f64>> {
+    let (n, p) = phi.shape();
+    if p < 2 {
+        return None;
+    }
+    let total: f64 = weights.iter().sum();
+    let sqrt_w: Vec<f64> = weights.iter().map(|w| w.sqrt()).collect();
+    // phi's rows are √w·φ: the weighted mean of φ_j is Σ √w·(√w·φ_j) / Σ w.
+    let means: Vec<f64> = (1..p).map(|c| (0..n).map(|r| sqrt_w[r] * phi[(r, c)]).sum::<f64>() / total).collect();
+    let centred = DMatrix::from_fn(n, p - 1, |r, c| phi[(r, c + 1)] - sqrt_w[r] * means[c]);
+    let slopes = gcv::solve(&centred, y)?;
+    let constant = -slopes.iter().zip(&means).map(|(t, m)| t * m).sum::<f64>();
+    Some(DVector::from_iterator(p, std::iter::once(constant).chain(slopes.iter().copied())))
 }
 
 fn min_norm_solve(phi: DMatrix<f64>, y: &DVector<f64>) -> DVector<f64> {

@@ -21,6 +21,7 @@
 
 pub mod basis;
 pub mod estimator;
+pub mod gcv;
 pub mod perturb;
 pub mod redundancy;
 pub mod relocate;
@@ -30,7 +31,7 @@ pub mod trust;
 use crate::constraints::{Constraints, Violation};
 use basis::{Basis, BasisConfig, Normalisation, YawEncoding};
 use convcao_proto::MonitorPose;
-use estimator::Estimator;
+use estimator::{Estimator, Ridge};
 use perturb::{AlphaSchedule, DiscSampling};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -57,8 +58,10 @@ pub struct CaoParams {
     pub alpha: AlphaSchedule,
     pub sampling: DiscSampling,
     pub basis: BasisConfig,
-    /// λ: ridge weight per sample; 0 for minimum-norm least squares.
+    /// λ: ridge weight per sample; 0 for minimum-norm least squares. Unused with `ridge_selection = "gcv"`.
     pub ridge: f64,
+    /// `fixed`: λ = `ridge`; `gcv`: λ chosen at every decision by generalised cross-validation ([`gcv`]).
+    pub ridge_selection: RidgeSelection,
     /// Relocation of a UAV that contributes nothing ([`relocate`]).
     pub relocation: RelocationParams,
     /// The redundancy term of the choice rule ([`redundancy`]).
@@ -78,11 +81,35 @@ pub struct CaoParams {
 ///   57.3 to 60.9, and left area #2 the same (99.6 → 97.6, within its seed-to-seed noise). ρ = 4.5 m and
 ///   m = 60 candidates did no better.
 ///
+/// - the ridge λ is chosen at every decision by generalised cross-validation ([`gcv`]) instead of fixed at a
+///   numerical safeguard: a fixed small λ lets the cubic interpolate the noise while the window holds about as
+///   many samples as φ has terms, which showed as a dip of J between steps 10 and 25 of every area; a fixed
+///   λ = 0.01 removed the dip but flattened the later ascent (area #3, development seeds 100–131: 59.19 →
+///   57.44), GCV did neither: 59.19 → 62.34 (22 of 32 seeds better), and on seeds 100–123 area #1 67.53 →
+///   77.02 (19 of 24), area #2 95.03 → 100.63 (16 of 24). With GCV, T = 90 gave no more (62.48).
+///
 /// [`CaoParams::paper`] keeps the paper's.
 impl Default for CaoParams {
     fn default() -> Self {
-        Self { window: 60, step_m: 5.0, relocation: RelocationParams::default(), ..Self::paper() }
+        Self {
+            window: 60,
+            step_m: 5.0,
+            ridge_selection: RidgeSelection::Gcv,
+            relocation: RelocationParams::default(),
+            ..Self::paper()
+        }
     }
+}
+
+/// How the estimator's ridge λ is set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RidgeSelection {
+    /// `CaoParams::ridge`, as given (the paper's fit, with a numerical safeguard).
+    #[default]
+    Fixed,
+    /// Generalised cross-validation at every decision.
+    Gcv,
 }
 
 /// Why a parameter set was refused.
@@ -109,6 +136,7 @@ impl CaoParams {
             // with lighter weights slightly ahead (a heavier ridge flattens the extrapolation that drives
             // the ascent).
             ridge: 1e-6,
+            ridge_selection: RidgeSelection::Fixed,
             relocation: RelocationParams::OFF,
             redundancy: RedundancyParams::OFF,
             trust_region: TrustRegionParams::OFF,
@@ -129,6 +157,7 @@ impl CaoParams {
             sampling: DiscSampling::RadiusUniform,
             basis: BasisConfig { degree: 3, yaw: YawEncoding::Raw, normalisation: Normalisation::Raw },
             ridge: 0.0,
+            ridge_selection: RidgeSelection::Fixed,
             relocation: RelocationParams::OFF,
             redundancy: RedundancyParams::OFF,
             trust_region: TrustRegionParams::OFF,
@@ -299,7 +328,11 @@ impl Cao {
             let newest = samples.len().saturating_sub(1);
             (0..samples.len()).map(|l| p.forgetting.powi((newest - l) as i32)).collect()
         });
-        let estimator = Estimator::fit_weighted(basis, &samples, weights.as_deref(), p.ridge);
+        let ridge = match p.ridge_selection {
+            RidgeSelection::Fixed => Ridge::Fixed(p.ridge),
+            RidgeSelection::Gcv => Ridge::Gcv,
+        };
+        let estimator = Estimator::fit_weighted(basis, &samples, weights.as_deref(), ridge);
         // The baselines that share `draw` keep α(k); only Algorithm 2's own choice follows the trust region.
         let drawn = if p.trust_region.enabled {
             self.k += 1;

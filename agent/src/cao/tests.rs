@@ -127,3 +127,38 @@ fn bad_parameters_name_the_field() {
     assert_eq!(Cao::new(p, 0).unwrap_err().field, "ridge");
     assert!(CaoParams::authors_code(300).validate().is_ok());
 }
+
+#[test]
+fn ridge_selection_reads_from_a_file_and_refuses_unknown_names() {
+    let p: CaoParams = convcao_proto::config::parse("ridge_selection = \"gcv\"\n").unwrap();
+    assert_eq!(p.ridge_selection, RidgeSelection::Gcv);
+    assert_eq!(CaoParams::default().ridge_selection, RidgeSelection::Fixed);
+    let e = convcao_proto::config::parse::<CaoParams>("ridge_selection = \"loo\"\n").unwrap_err();
+    assert!(e.contains("ridge_selection") || e.contains("loo"), "{e}");
+}
+
+/// With λ chosen by GCV, Algorithm 2 still climbs a noisy objective: from 50 m away it ends near the peak,
+/// as the fixed ridge does. (Where GCV pays, in the city, is measured in the report, not here.)
+#[test]
+fn gcv_climbs_a_noisy_objective() {
+    use rand::{RngExt, SeedableRng};
+    let peak = MonitorPose::new(25.0, 0.0, 0.0);
+    let (area, obstacles) = (area(), ObstacleMap::new());
+    let end = |selection, seed| {
+        let params = CaoParams { ridge_selection: selection, window: 60, ..CaoParams::paper() };
+        let mut cao = Cao::new(params, seed).unwrap();
+        let mut noise = rand_chacha::ChaCha8Rng::seed_from_u64(seed + 1000);
+        let mut pose = MonitorPose::new(-25.0, 0.0, 0.0);
+        let mut previous = None;
+        for _ in 0..150 {
+            let j = -(pose.planar_distance(&peak) / 10.0).powi(2) + noise.random_range(-1.0..1.0);
+            cao.observe(pose, previous.map(|pj| j - pj));
+            previous = Some(j);
+            pose = cao.decide(pose, &constraints(&area, &obstacles, &[])).target;
+        }
+        pose.planar_distance(&peak)
+    };
+    let mean = |selection| (0..20).map(|s| end(selection, s)).sum::<f64>() / 20.0;
+    let (fixed, gcv) = (mean(RidgeSelection::Fixed), mean(RidgeSelection::Gcv));
+    assert!(gcv < 8.0 && fixed < 8.0, "mean distance left to the peak: GCV {gcv:.1} m, fixed ridge {fixed:.1} m");
+}

@@ -59,7 +59,8 @@ noisy objective, not UAVs wasted on shared ground. Area #3, the weakest, on deve
 ρ = 6.5 m 59.66, α(k) = 1 throughout 58.12, ψ̄ = 15° 59.50, T = 90 58.88, m = 80 candidates 58.32, samples weighted by their distance from the current \
 pose (exp(−d²/2h²): h = 10 m 59.48, h = 20 m 58.26, h = 15 m with T = 120 58.02), optimism in the choice \
 (Ĵ_i + κ × the fit's standard error: κ = 0.3 58.44, κ = 1 54.91), and a Δ over still objects only (m_i counting \
-only objects some UAV saw within 1.5 m at k−1: 55.90; 3 m: 53.81). `[algorithm] preset = \"paper\"` selects the paper's method \
+only objects some UAV saw within 1.5 m at k−1: 55.90; 3 m: 53.81). One option measured after this report was flown, not yet the default: the estimator's ridge λ chosen at every decision by generalised cross-validation (`ridge_selection = \"gcv\"`) instead of the fixed 10⁻⁶, under which the cubic's 20 terms interpolate the noise while the window holds about as many samples (J dips between steps 10 and 25 on every area). Development seeds: area #3 (100–131) 59.19 → 62.34, #1 (100–123) 67.53 → 77.02, #2 95.03 → 100.63; a fixed λ = 0.01 removed the dip but lowered area #3 to 57.44 (λ = 1: 56.28); with GCV, T = 90 62.48, m = 80 60.99, ρ = 6.5 m 61.31, a quadratic basis 58.97, sin/cos yaw 59.41. On this report's seeds 0–39, against the baselines above (unchanged: six semi-exhaustive runs flown again gave the same final J): #1 72.10 → 77.96 (29 of 40 seeds better; / stay 1.92, / semi-exhaustive 0.91, climb 1.64), #2 105.42 → 107.42 (23 of 40; / stay 1.72, climb 1.47), #3 60.07 → 60.81 (21 of 40; / stay 1.45, / semi-exhaustive 0.79, climb 1.33). It becomes the default with the next flight of the whole suite. \
+`[algorithm] preset = \"paper\"` selects the paper's method \
 (Algorithms 1 and 2) in one line.";
 
 fn opt(v: Option<f64>) -> String {

@@ -1,12 +1,14 @@
 //! Suites of conditions, and running them: every (condition, seed) run on one of two worker threads (each
 //! with its own detector session), the longest first, with a progress bar. A run leaves
 //! `runs/<condition>/seed-<s>/run.jsonl` and `swarm.toml` (replayable with `swarm replay`); a run whose log is
-//! complete is not run again, so an interrupted suite resumes where it stopped.
+//! complete is not run again, so an interrupted suite resumes where it stopped — provided it was flown from the
+//! run file the suite would fly it with now; a run flown from another (another `--config`, a default changed
+//! since) stops the suite with the first difference, rather than mixing its result with the new ones.
 
 use super::fly::{SharedDetector, fly};
 use super::{Condition, Policy};
 use crate::swarm::config::SwarmFile;
-use anyhow::{Context, bail};
+use anyhow::{Context, anyhow, bail};
 use convcao_coordinator::runlog::{RunLog, StepRecord};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::VecDeque;
@@ -91,6 +93,30 @@ pub fn finished(out: &Path, condition: &Condition, seed: u64) -> Option<Vec<Step
     (records.len() as u64 == condition.steps).then_some(records)
 }
 
+/// Whether the run is finished under `out`, flown from `expected`; an error if it was flown from another file.
+fn finished_from(out: &Path, expected: &SwarmFile, condition: &Condition, seed: u64) -> anyhow::Result<bool> {
+    if finished(out, condition, seed).is_none() {
+        return Ok(false);
+    }
+    let path = run_dir(out, condition, seed).join("swarm.toml");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let stored: SwarmFile = convcao_proto::config::parse(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    if stored != *expected {
+        let now = expected.to_toml();
+        let difference = text
+            .lines()
+            .zip(now.lines())
+            .find(|(then, now)| then != now)
+            .map_or_else(|| "in their length".to_string(), |(then, now)| format!("`{then}` there, `{now}` now"));
+        bail!(
+            "{} was flown from another run file than this suite flies (first difference: {difference}); delete \
+             that run or choose another --out",
+            path.parent().unwrap_or(out).display()
+        );
+    }
+    Ok(true)
+}
+
 /// Runs every run of `conditions` not already finished under `out`, on `workers` threads; returns how many
 /// it ran.
 pub fn execute(
@@ -108,8 +134,9 @@ pub fn execute(
     let mut jobs: Vec<Job> = conditions
         .iter()
         .flat_map(|c| c.seeds.iter().map(|&seed| Job { condition: c.clone(), seed }))
-        .filter(|j| finished(out, &j.condition, j.seed).is_none())
-        .collect();
+        .map(|j| Ok((finished_from(out, &run_file(base, &j.condition, j.seed), &j.condition, j.seed)?, j)))
+        .filter_map(|r: anyhow::Result<_>| r.map(|(done, j)| (!done).then_some(j)).transpose())
+        .collect::<anyhow::Result<_>>()?;
     let total: u64 = conditions.iter().map(|c| c.seeds.len() as u64).sum();
     let done_before = total - jobs.len() as u64;
     jobs.sort_by_key(|j| std::cmp::Reverse(j.cost()));

@@ -16,11 +16,9 @@ use super::basis::Basis;
 use super::gcv;
 use convcao_proto::MonitorPose;
 use nalgebra::{DMatrix, DVector};
-use serde::{Deserialize, Serialize};
 
-/// The ridge λ of the fit.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+/// The ridge λ of the fit (`CaoParams::ridge_selection` and `ridge` say which).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Ridge {
     /// λ per sample, fixed; 0 for minimum-norm least squares.
     Fixed(f64),
@@ -108,7 +106,7 @@ fn gcv_solve(phi: &DMatrix<f64>, y: &DVector<f64>, weights: &[f64]) -> Option<DV
     // phi's rows are √w·φ: the weighted mean of φ_j is Σ √w·(√w·φ_j) / Σ w.
     let means: Vec<f64> = (1..p).map(|c| (0..n).map(|r| sqrt_w[r] * phi[(r, c)]).sum::<f64>() / total).collect();
     let centred = DMatrix::from_fn(n, p - 1, |r, c| phi[(r, c + 1)] - sqrt_w[r] * means[c]);
-    let slopes = gcv::solve(&centred, y)?;
+    let slopes = gcv::solve(centred, y)?;
     let constant = -slopes.iter().zip(&means).map(|(t, m)| t * m).sum::<f64>();
     Some(DVector::from_iterator(p, std::iter::once(constant).chain(slopes.iter().copied())))
 }

@@ -22,9 +22,9 @@ const GRID_EXPONENTS: std::ops::RangeInclusive<i32> = -12..=6;
 
 /// The fit at the λ of least GCV: θ over the columns of `x` (centred features); the flat fit (θ = 0) when no
 /// λ leaves a residual degree of freedom (a single sample); `None` if the SVD fails.
-pub fn solve(x: &DMatrix<f64>, y: &DVector<f64>) -> Option<DVector<f64>> {
-    let n = x.nrows() as f64;
-    let svd = x.clone().svd(true, true);
+pub fn solve(x: DMatrix<f64>, y: &DVector<f64>) -> Option<DVector<f64>> {
+    let (n, columns) = (x.nrows() as f64, x.ncols());
+    let svd = x.svd(true, true);
     let (u, v_t) = (svd.u.as_ref()?, svd.v_t.as_ref()?);
     let s = &svd.singular_values;
     let z = u.tr_mul(y);
@@ -44,7 +44,7 @@ pub fn solve(x: &DMatrix<f64>, y: &DVector<f64>) -> Option<DVector<f64>> {
         .filter_map(|l| gcv(l).map(|g| (l, g)))
         .min_by(|a, b| a.1.total_cmp(&b.1))
     else {
-        return Some(DVector::zeros(x.ncols()));
+        return Some(DVector::zeros(columns));
     };
     let shrunk = DVector::from_iterator(s.len(), s.iter().zip(z.iter()).map(|(sj, zj)| sj / (sj * sj + lambda) * zj));
     let theta = v_t.tr_mul(&shrunk);
@@ -65,7 +65,7 @@ mod tests {
         let x = design(40, 3);
         let truth = DVector::from_vec(vec![1.0, -2.0, 0.5]);
         let y = &x * &truth;
-        let theta = solve(&x, &y).expect("a fit");
+        let theta = solve(x, &y).expect("a fit");
         assert!((theta - truth).norm() < 1e-3);
     }
 
@@ -74,8 +74,8 @@ mod tests {
         // As many samples as terms: a fixed tiny ridge interpolates; GCV must not.
         let x = design(20, 19);
         let y = DVector::from_fn(20, |r, _| ((r * 31) as f64 * 1.7).cos());
-        let theta = solve(&x, &y).expect("a fit");
         let interpolating = x.clone().svd(true, true).solve(&y, 1e-12).unwrap();
+        let theta = solve(x, &y).expect("a fit");
         assert!(theta.norm() < 0.2 * interpolating.norm(), "{} vs {}", theta.norm(), interpolating.norm());
     }
 
@@ -83,6 +83,6 @@ mod tests {
     fn one_sample_gives_the_flat_fit() {
         let x = DMatrix::from_row_slice(1, 3, &[0.3, -0.1, 0.2]);
         let y = DVector::from_vec(vec![0.0]);
-        assert!(solve(&x, &y).is_some_and(|t| t.norm() < 1e-6));
+        assert!(solve(x, &y).is_some_and(|t| t.norm() < 1e-6));
     }
 }

@@ -93,15 +93,17 @@ pub fn finished(out: &Path, condition: &Condition, seed: u64) -> Option<Vec<Step
     (records.len() as u64 == condition.steps).then_some(records)
 }
 
-/// Whether the run is finished under `out`, flown from `expected`; an error if it was flown from another file.
-fn finished_from(out: &Path, expected: &SwarmFile, condition: &Condition, seed: u64) -> anyhow::Result<bool> {
+/// Whether the run is finished under `out`, flown from the run file `base` gives it; an error if it was flown
+/// from another file.
+fn finished_from(out: &Path, base: &SwarmFile, condition: &Condition, seed: u64) -> anyhow::Result<bool> {
     if finished(out, condition, seed).is_none() {
         return Ok(false);
     }
+    let expected = run_file(base, condition, seed);
     let path = run_dir(out, condition, seed).join("swarm.toml");
     let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
     let stored: SwarmFile = convcao_proto::config::parse(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
-    if stored != *expected {
+    if stored != expected {
         let now = expected.to_toml();
         let difference = text
             .lines()
@@ -131,12 +133,14 @@ pub fn execute(
             .validate()
             .with_context(|| format!("condition {}", c.id()))?;
     }
-    let mut jobs: Vec<Job> = conditions
-        .iter()
-        .flat_map(|c| c.seeds.iter().map(|&seed| Job { condition: c.clone(), seed }))
-        .map(|j| Ok((finished_from(out, &run_file(base, &j.condition, j.seed), &j.condition, j.seed)?, j)))
-        .filter_map(|r: anyhow::Result<_>| r.map(|(done, j)| (!done).then_some(j)).transpose())
-        .collect::<anyhow::Result<_>>()?;
+    let mut jobs = Vec::new();
+    for c in conditions {
+        for &seed in &c.seeds {
+            if !finished_from(out, base, c, seed)? {
+                jobs.push(Job { condition: c.clone(), seed });
+            }
+        }
+    }
     let total: u64 = conditions.iter().map(|c| c.seeds.len() as u64).sum();
     let done_before = total - jobs.len() as u64;
     jobs.sort_by_key(|j| std::cmp::Reverse(j.cost()));

@@ -79,12 +79,19 @@ pub struct CaoParams {
 /// - the operational areas are 120–270 m across and the good poses in them far apart; on development seeds
 ///   100–115 the longer stride raised the mean final J over area #1 from 68.6 to 71.6 and over area #3 from
 ///   57.3 to 60.9, and left area #2 the same (99.6 → 97.6, within its seed-to-seed noise). ρ = 4.5 m and
-///   m = 60 candidates did no better.
+///   m = 60 candidates did no better;
+/// - the ridge λ chosen at every decision by generalised cross-validation ([`RidgeSelection::Gcv`]).
 ///
 /// [`CaoParams::paper`] keeps the paper's.
 impl Default for CaoParams {
     fn default() -> Self {
-        Self { window: 60, step_m: 5.0, relocation: RelocationParams::default(), ..Self::paper() }
+        Self {
+            window: 60,
+            step_m: 5.0,
+            ridge_selection: RidgeSelection::Gcv,
+            relocation: RelocationParams::default(),
+            ..Self::paper()
+        }
     }
 }
 
@@ -93,14 +100,14 @@ impl Default for CaoParams {
 #[serde(rename_all = "snake_case")]
 pub enum RidgeSelection {
     /// `CaoParams::ridge`, as given (the paper's fit, with a numerical safeguard).
-    #[default]
     Fixed,
     /// Generalised cross-validation at every decision: a fixed small λ lets the cubic interpolate the noise
     /// while the window holds about as many samples as φ has terms (J dips between steps 10 and 25 of a run).
     /// Measured in the city, 4 UAVs, 200 steps, mean final J against `Fixed`: development seeds (100–131 on
     /// area #3, 100–123 on #1 and #2) 59.19 → 62.34 / 67.53 → 77.02 / 95.03 → 100.63; the report's seeds 0–39
     /// 60.07 → 60.81 (#3, 21 of 40 better), 72.10 → 77.96 (#1, 29 of 40), 105.42 → 107.42 (#2, 23 of 40).
-    /// Not yet the default: the paper suite has to be flown again with it (see results/REPORT.md).
+    /// The default since the paper suite was flown with it (results/REPORT.md).
+    #[default]
     Gcv,
 }
 

@@ -16,7 +16,7 @@ steps (Fig. 3, \"acceptable\" by step 50) and ends at 47.64 against 50.97 for th
 const CHANGES: &str = "## What it took to learn\n\n\
 In the paper's own form (\"paper's form\" above: J_cf,i from UAV i's previous detections, Δ_i divided by \
 max(‖W·Δx_i‖, ε = 0.05), T = 30, ρ = 3.5 m) the swarm climbs in this city, but less and more slowly than it \
-can. Four things held it back, each measured on development seeds from 100 up (never the seeds reported here), \
+can. Five things held it back, each measured on development seeds from 100 up (never the seeds reported here), \
 4 UAVs, 200 steps, mean final J:\n\n\
 1. **The counterfactual is biased by motion.** An object UAV i saw at k−1 has moved by k, so its stale detection \
 matches nobody and J_cf,i counts the object twice. The marginal difference Δ_i = m_i(k) − m_i(k−1), \
@@ -31,9 +31,18 @@ candidates were tried and did worse.\n\
 4. **A 3.5 m stride is short for areas 120–270 m across.** With the richer city (below), measured again on \
 seeds 100–115: ρ = 5 m raised area #1 from 68.6 to 71.6 and area #3 from 57.3 to 60.9, and left area #2 within \
 its noise (99.6 → 97.6); ρ = 4.5 m and 60 candidates did no better. The airframe flies 4 m from rest in a 2 s \
-step, so the longest early strides (5.5 m) carry into the next step.\n\n\
+step, so the longest early strides (5.5 m) carry into the next step.\n\
+5. **A cubic of 20 terms fitted to about as many noisy samples interpolates the noise.** With the ridge λ fixed \
+at a numerical safeguard (10⁻⁶), J dipped between steps 10 and 25 on every area while the window filled (area #3, \
+seeds 100–131: mean J 44.3 at step 8, 41.2 at step 20). λ chosen at every decision by generalised \
+cross-validation over λ/n ∈ 10⁻⁶…10³ (the constant unpenalised) removed the dip and kept the ascent: area #3 \
+59.19 → 62.34 (22 of 32 seeds better), and on seeds 100–123 area #1 67.53 → 77.02, area #2 95.03 → 100.63. A \
+fixed λ = 0.01 removed the dip but flattened the ascent (57.44; λ = 1: 56.28); with GCV, T = 90 (62.48), m = 80 \
+(60.99), ρ = 6.5 m (61.31), a quadratic basis (58.97) and sin/cos yaw (59.41) did no better. On the seeds \
+reported here, against the previous flight of this suite with the fixed ridge: area #1 72.10 → \
+77.96 (29 of 40 seeds better), #2 105.42 → 107.42 (23 of 40), #3 60.07 → 60.81 (21 of 40).\n\n\
 These are the defaults (`[coordinator] counterfactual = \"marginal_difference\"`, `[coordinator.delta] mode = \
-\"undivided\"`, `[algorithm] window = 60`, `step_m = 5.0`); the paper's form stays selectable and is flown \
+\"undivided\"`, `[algorithm] window = 60`, `step_m = 5.0`, `ridge_selection = \"gcv\"`); the paper's form stays selectable and is flown \
 above on the same seeds. The city changed before any of this: area #1 had no parked vehicle and nothing standing \
 still, so nothing could be learned there; kerbside parking and people standing at bus stops, shop fronts and in \
 courtyards made about 60 % of its objects still. Area #3, the semi-urban district, then still had only 28 % (its \
@@ -55,11 +64,11 @@ per-seed median ratios 1.06 / 0.98 / 0.99), a relocation threshold of 0.4 (no ch
 view model that scored candidates by the UAV's own detections of the last 5 steps they would keep in frame \
 unseen by the others (weight 1: +2 % / −3 % / +0.5 %; weight 3: +2 % / −1 % / −7 %; removed). What \
 separates ConvCAO from the semi-exhaustive search in this city is how fast and how high one UAV climbs its own \
-noisy objective, not UAVs wasted on shared ground. Area #3, the weakest, on development seeds 100–131 (mean final J 59.19 with the defaults; none kept): \
+noisy objective, not UAVs wasted on shared ground. Area #3, the weakest, on development seeds 100–131 (mean final J 59.19 with the defaults of the time, a fixed ridge; none kept): \
 ρ = 6.5 m 59.66, α(k) = 1 throughout 58.12, ψ̄ = 15° 59.50, T = 90 58.88, m = 80 candidates 58.32, samples weighted by their distance from the current \
 pose (exp(−d²/2h²): h = 10 m 59.48, h = 20 m 58.26, h = 15 m with T = 120 58.02), optimism in the choice \
 (Ĵ_i + κ × the fit's standard error: κ = 0.3 58.44, κ = 1 54.91), and a Δ over still objects only (m_i counting \
-only objects some UAV saw within 1.5 m at k−1: 55.90; 3 m: 53.81). One option measured after this report was flown, not yet the default: the estimator's ridge λ chosen at every decision by generalised cross-validation (`ridge_selection = \"gcv\"`) instead of the fixed 10⁻⁶, under which the cubic's 20 terms interpolate the noise while the window holds about as many samples (J dips between steps 10 and 25 on every area). Development seeds: area #3 (100–131) 59.19 → 62.34, #1 (100–123) 67.53 → 77.02, #2 95.03 → 100.63; a fixed λ = 0.01 removed the dip but lowered area #3 to 57.44 (λ = 1: 56.28); with GCV, T = 90 62.48, m = 80 60.99, ρ = 6.5 m 61.31, a quadratic basis 58.97, sin/cos yaw 59.41. On this report's seeds 0–39, against the baselines above (unchanged: six semi-exhaustive runs flown again gave the same final J): #1 72.10 → 77.96 (29 of 40 seeds better; / stay 1.92, / semi-exhaustive 0.91, climb 1.64), #2 105.42 → 107.42 (23 of 40; / stay 1.72, climb 1.47), #3 60.07 → 60.81 (21 of 40; / stay 1.45, / semi-exhaustive 0.79, climb 1.33). It becomes the default with the next flight of the whole suite. \
+only objects some UAV saw within 1.5 m at k−1: 55.90; 3 m: 53.81). \
 `[algorithm] preset = \"paper\"` selects the paper's method \
 (Algorithms 1 and 2) in one line.";
 

@@ -125,9 +125,16 @@ fn non_finite_and_out_of_range_values_are_invalid() {
     c.contributions[0].delta = Some(f64::NEG_INFINITY);
     assert!(matches!(decode::<StepContributions>(&encode(&c)), Err(DecodeError::Invalid(_))));
 
-    let mut f = frame(8, 8);
-    f.depth[5] = f32::NAN;
-    assert!(matches!(decode::<SensorFrame>(&encode(&f)), Err(DecodeError::Invalid(_))));
+    // Every kind of bad depth, inside the first block of the check and past it.
+    for (at, bad) in [(5, f32::NAN), (300, f32::NAN), (5, f32::INFINITY), (1000, f32::NEG_INFINITY), (1023, 1e5)] {
+        let mut f = frame(32, 32);
+        f.depth[at] = bad;
+        let e = decode::<SensorFrame>(&encode(&f)).unwrap_err();
+        assert!(matches!(&e, DecodeError::Invalid(v) if v.field == "depth"), "{bad} at {at}: {e}");
+    }
+    let mut f = frame(32, 32);
+    f.depth[700] = -3.0; // finite and below the limit: accepted, as it always was
+    assert!(decode::<SensorFrame>(&encode(&f)).is_ok());
     let mut f = frame(8, 8);
     f.rgb.pop();
     assert!(matches!(decode::<SensorFrame>(&encode(&f)), Err(DecodeError::Invalid(_))));

@@ -16,7 +16,8 @@ pub struct ProcessCost {
     /// Largest resident memory seen, MB: the median over that kind's processes.
     pub rss_mb: BTreeMap<String, f64>,
     /// CPU time (user + system) per step, ms, all of that kind's processes together, over the steps between
-    /// the first sample past the warm-up and the last sample.
+    /// the first sample past the warm-up and the first sample that saw the last step: what a process does
+    /// after the last step (the launcher's pictures and report) is not the steps' cost.
     pub cpu_ms_per_step: BTreeMap<String, f64>,
 }
 
@@ -36,8 +37,12 @@ pub fn sample(watch: &Watch, done: &AtomicBool) -> ProcessCost {
     // different moments: each counts over its own span).
     type Reading = (u64, f64);
     let mut spans: BTreeMap<u32, (Reading, Reading)> = BTreeMap::new();
+    let mut last_steps = 0;
     while !done.load(Ordering::Relaxed) {
         let steps = count_lines(&watch.timeline);
+        // Once the steps stop advancing, the readings stop too.
+        let advanced = steps > last_steps;
+        last_steps = last_steps.max(steps);
         for (pid, kind, proc_dir) in watched(watch) {
             if let Some(mb) = rss_mb(&proc_dir) {
                 let e = peak.entry(pid).or_insert((kind, 0.0));
@@ -45,6 +50,7 @@ pub fn sample(watch: &Watch, done: &AtomicBool) -> ProcessCost {
             }
             if let Some(ms) = cpu_ms(&proc_dir, ticks_per_s)
                 && steps > WARM_UP_STEPS
+                && advanced
             {
                 spans.entry(pid).or_insert(((steps, ms), (steps, ms))).1 = (steps, ms);
             }
@@ -148,5 +154,37 @@ mod tests {
         // machine is, so only its presence is asserted).
         let cpu = cost.cpu_ms_per_step.get("sh").copied().unwrap_or(0.0);
         assert!(cpu > 0.0 && cpu.is_finite(), "{cost:?}");
+    }
+
+    #[test]
+    fn work_after_the_last_step_is_not_counted_as_the_steps_cost() {
+        let dir = std::env::temp_dir().join(format!("convcao-scale-after-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let marker = dir.join("swarm.toml").display().to_string();
+        let timeline = dir.join("sim-steps.jsonl");
+        // One process, idle while the steps run, then busy after the last one (like the launcher drawing its
+        // pictures): it waits for the file `<marker>.go`.
+        let script = "while [ ! -e \"$0.go\" ]; do sleep 0.02; done; i=0; while [ $i -lt 300000 ]; do i=$((i+1)); done";
+        let mut child = Command::new("sh").args(["-c", script, &marker]).spawn().unwrap();
+        let done = AtomicBool::new(false);
+        let watch = Watch { marker: &marker, launcher: u32::MAX, timeline: timeline.clone() };
+        let cost = std::thread::scope(|s| {
+            let sampler = s.spawn(|| sample(&watch, &done));
+            let mut lines = String::new();
+            for _ in 0..(WARM_UP_STEPS + 20) {
+                lines.push_str("{}\n");
+                std::fs::write(&timeline, &lines).unwrap();
+                std::thread::sleep(Duration::from_millis(30));
+            }
+            std::fs::write(format!("{marker}.go"), "").unwrap();
+            child.wait().unwrap();
+            done.store(true, Ordering::Relaxed);
+            sampler.join().unwrap()
+        });
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(cost.rss_mb.contains_key("sh"), "the process was watched: {cost:?}");
+        // Its busy loop came after the last step: none of it is a step's cost.
+        let cpu = cost.cpu_ms_per_step.get("sh").copied().unwrap_or(0.0);
+        assert!(cpu < 2.0, "{cost:?}");
     }
 }

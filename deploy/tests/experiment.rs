@@ -67,7 +67,7 @@ fn a_single_condition_writes_its_runs_and_resumes() {
     assert_eq!(std::fs::metadata(&log).unwrap().modified().unwrap(), written, "a finished run was run again");
     // Resuming from another run file is refused, naming the run and the difference; nothing is overwritten.
     let other = out.join("other.toml");
-    std::fs::write(&other, "[algorithm]\nridge_selection = \"gcv\"\n").unwrap();
+    std::fs::write(&other, "[algorithm]\nridge_selection = \"fixed\"\n").unwrap();
     let (ok, err) = swarm(&[&args[..], &["--out", dir, "--quiet", "--config", other.to_str().unwrap()]].concat());
     assert!(!ok && err.contains("another run file") && err.contains("ridge_selection"), "{err}");
     assert_eq!(std::fs::metadata(&log).unwrap().modified().unwrap(), written, "a finished run was overwritten");

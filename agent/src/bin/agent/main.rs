@@ -21,7 +21,21 @@ enum Command {
     Run(run::RunArgs),
 }
 
+/// Zenoh's runtimes of an agent, unless `ZENOH_RUNTIME` says otherwise: its receiving, sending, accepting and
+/// timer tasks handed over to the one application runtime, so that an agent, which moves five small messages and
+/// one frame a step, wakes one Zenoh thread instead of five. Measured with `swarm bench-scale --sizes 4,16,64`
+/// alternating against Zenoh's defaults (BENCHMARKS.md): ratio to the ideal 0.69 → 0.71 / 0.75 → 0.78 /
+/// 0.71 → 0.73 (medians), no step missing. Only the agents: the router keeps Zenoh's defaults (one thread for
+/// all its receiving made 80 agents joining at once lose their liveliness).
+const AGENT_ZENOH_RUNTIME: &str =
+    "(rx: (handover: app), acc: (handover: app), tx: (handover: app), net: (handover: app))";
+
 fn main() -> ExitCode {
+    if std::env::var_os("ZENOH_RUNTIME").is_none() {
+        // SAFETY: the first statement of main, before any thread of this process exists (Zenoh reads the
+        // variable when it first starts a runtime), so nothing can read the environment concurrently.
+        unsafe { std::env::set_var("ZENOH_RUNTIME", AGENT_ZENOH_RUNTIME) };
+    }
     convcao_proto::process::main_with("agent", "info,zenoh=warn,ort=warn", || match Cli::parse().command {
         Command::Run(args) => run::run(&args),
     })

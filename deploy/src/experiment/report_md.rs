@@ -68,7 +68,9 @@ noisy objective, not UAVs wasted on shared ground. Area #3, the weakest, on deve
 ρ = 6.5 m 59.66, α(k) = 1 throughout 58.12, ψ̄ = 15° 59.50, T = 90 58.88, m = 80 candidates 58.32, samples weighted by their distance from the current \
 pose (exp(−d²/2h²): h = 10 m 59.48, h = 20 m 58.26, h = 15 m with T = 120 58.02), optimism in the choice \
 (Ĵ_i + κ × the fit's standard error: κ = 0.3 58.44, κ = 1 54.91), and a Δ over still objects only (m_i counting \
-only objects some UAV saw within 1.5 m at k−1: 55.90; 3 m: 53.81). \
+only objects some UAV saw within 1.5 m at k−1: 55.90; 3 m: 53.81). With the ridge chosen by GCV (the default, \
+62.34 on the same seeds; none kept either): α(k) = 1.1 − k/200 62.33 and 1.1 − k/240 59.54, m = 20 candidates \
+61.87 and m = 10 60.94, ψ̄ = 20° 62.85 (18 of 32 seeds better, median per-seed ratio 1.016: within the noise). \
 `[algorithm] preset = \"paper\"` selects the paper's method \
 (Algorithms 1 and 2) in one line.";
 

@@ -59,6 +59,16 @@ impl TestSwarm {
         let config = dir.join("swarm.toml");
         std::fs::write(&config, file.to_toml()).unwrap();
         let bins = Binaries::beside_current_exe().expect("the swarm's binaries (cargo test --workspace builds them)");
+        for binary in [&bins.sim, &bins.coordinator, &bins.agent] {
+            if let Some(source) = stale_source(binary) {
+                panic!(
+                    "{} is older than {}, which it is built from: these tests would run what the code used to be. \
+                     Build the binaries first (`cargo build --workspace --bins`; `cargo test --workspace` does)",
+                    binary.display(),
+                    source.display()
+                );
+            }
+        }
         let procs = Processes::new(bins, &dir, &config).unwrap();
         Self { dir, file, keys, procs, observer }
     }
@@ -110,4 +120,47 @@ pub fn free_port() -> u16 {
 /// Mean of the J of `records[range]`.
 pub fn mean_j(records: &[StepRecord]) -> f64 {
     records.iter().map(|r| r.j).sum::<f64>() / records.len().max(1) as f64
+}
+
+/// A source file newer than `binary`, from the list cargo wrote beside it (`<binary>.d`); `None` when there is
+/// none, or no list. `cargo test -p convcao-tests` alone does not rebuild the sim-server, coordinator and agent.
+pub fn stale_source(binary: &std::path::Path) -> Option<PathBuf> {
+    let built = std::fs::metadata(binary).and_then(|m| m.modified()).ok()?;
+    let info = std::fs::read_to_string(binary.with_extension("d")).ok()?;
+    let (_, sources) = info.lines().next()?.split_once(": ")?;
+    // Spaces inside a path are written as `\ `.
+    let sources = sources.replace("\\ ", "\u{0}");
+    sources
+        .split_whitespace()
+        .map(|p| PathBuf::from(p.replace('\u{0}', " ")))
+        .find(|source| std::fs::metadata(source).and_then(|m| m.modified()).is_ok_and(|changed| changed > built))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::stale_source;
+    use std::time::{Duration, SystemTime};
+
+    #[test]
+    fn a_binary_older_than_one_of_its_sources_is_found_stale() {
+        let dir = std::env::temp_dir().join(format!("convcao-stale-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("with space")).unwrap();
+        let (binary, old, new) = (dir.join("agent"), dir.join("old.rs"), dir.join("with space/new.rs"));
+        let set = |path: &std::path::Path, age_s: u64| {
+            let file = std::fs::File::create(path).unwrap();
+            file.set_modified(SystemTime::now() - Duration::from_secs(age_s)).unwrap();
+        };
+        set(&old, 300);
+        set(&binary, 200);
+        set(&new, 100);
+        let escaped = new.display().to_string().replace(' ', "\\ ");
+        std::fs::write(dir.join("agent.d"), format!("{}: {} {escaped}\n", binary.display(), old.display())).unwrap();
+        assert_eq!(stale_source(&binary), Some(new.clone()), "the source changed after the build");
+        set(&binary, 0);
+        assert_eq!(stale_source(&binary), None, "rebuilt since");
+        std::fs::remove_file(dir.join("agent.d")).unwrap();
+        set(&binary, 200);
+        assert_eq!(stale_source(&binary), None, "no dep-info: nothing to compare with");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -122,8 +122,10 @@ pub struct UavStep<'a> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct UavContribution {
     pub uav: UavId,
-    /// J_cf,i(k); without a previous step, J with UAV i left out.
-    pub counterfactual_j: f64,
+    /// J_cf,i(k) (J with i's detections of k−1 in place of those of k; without a previous step, J with UAV i
+    /// left out), where Δ_i is taken against it. With [`Counterfactual::MarginalDifference`] Δ_i does not use
+    /// it and it is not computed: it was one of three counterfactual scorings per UAV, a third of Algorithm 1.
+    pub counterfactual_j: Option<f64>,
     /// ‖W·(x_i(k) − x_i(k−1))‖, when UAV i has a previous step.
     pub step_norm: Option<f64>,
     /// Δ_i(k), when UAV i has a previous step.
@@ -164,17 +166,23 @@ pub fn contributions(
     let mut out: Vec<UavContribution> = Vec::with_capacity(current.len());
     for now in current {
         let prev = before.get(&now.uav);
-        let loss = scene.replacement_loss(now.uav, prev.map_or(&[][..], |p| p.detections))?;
         let step_norm = prev.map(|p| config.delta.step_norm(&p.pose, &now.pose));
         let marginal = scene.replacement_loss(now.uav, &[])?;
-        let difference = match (&previous_scene, prev) {
+        let (difference, counterfactual_j) = match (&previous_scene, prev) {
             // m_i(k) − m_i(k−1); m_i = the loss of leaving i out.
-            (Some(earlier), Some(_)) => marginal - earlier.replacement_loss(now.uav, &[])?,
-            _ => loss,
+            (Some(earlier), Some(_)) => (marginal - earlier.replacement_loss(now.uav, &[])?, None),
+            // J − J_cf,i; with nothing to put in i's place, that is m_i.
+            _ => {
+                let loss = match prev {
+                    Some(p) => scene.replacement_loss(now.uav, p.detections)?,
+                    None => marginal,
+                };
+                (loss, Some(j - loss))
+            }
         };
         out.push(UavContribution {
             uav: now.uav,
-            counterfactual_j: j - loss,
+            counterfactual_j,
             step_norm,
             delta: step_norm.map(|norm| config.delta.delta(difference, norm)),
             marginal,

@@ -134,7 +134,7 @@ proptest! {
             let out = contributions(&now, &before, &ContributionConfig { delta: mode, ..ContributionConfig::paper() }).unwrap();
             let c = out.contributions.iter().find(|c| c.uav == UavId(s[0].0)).unwrap();
             prop_assert_eq!(c.delta, Some(0.0));
-            prop_assert_eq!(c.counterfactual_j, out.report.j);
+            prop_assert_eq!(c.counterfactual_j, Some(out.report.j));
         }
     }
 }
@@ -150,7 +150,7 @@ fn delta_is_divided_by_the_weighted_step_norm() {
     let norm = (25.0f64 + (20.0f64 * 0.1).powi(2)).sqrt();
     assert!((c.step_norm.unwrap() - norm).abs() < 1e-12);
     assert!((c.delta.unwrap() - 0.5 / norm).abs() < 1e-12);
-    assert!((c.counterfactual_j - 0.25).abs() < 1e-12);
+    assert!((c.counterfactual_j.unwrap() - 0.25).abs() < 1e-12);
     let undivided = ContributionConfig { delta: DeltaMode::Undivided, ..ContributionConfig::paper() };
     let raw = contributions(&now, &before, &undivided).unwrap();
     assert!((raw.contributions[0].delta.unwrap() - 0.5).abs() < 1e-12);
@@ -169,7 +169,7 @@ fn a_new_member_has_no_delta_and_a_tiny_step_is_guarded() {
     // J = 0.5 (the shared car); with UAV 0's old view: 0.5 + 0.25. Δ = −0.25 / ε.
     assert!((stayed.delta.unwrap() - (-0.25 / 0.05)).abs() < 1e-9, "{stayed:?}");
     assert_eq!(joined.delta, None);
-    assert_eq!(joined.counterfactual_j, 0.5, "J without UAV 9 loses nothing: UAV 0 sees the car too");
+    assert_eq!(joined.counterfactual_j, Some(0.5), "J without UAV 9 loses nothing: UAV 0 sees the car too");
 }
 
 #[test]
@@ -197,6 +197,9 @@ fn a_moving_car_seen_by_two_uavs_biases_the_paper_counterfactual_but_not_the_mar
     assert!(paper.contributions.iter().all(|c| (c.delta.unwrap() + 0.5).abs() < 1e-12), "{paper:?}");
     let marginal = contributions(&now, &before, &undivided(Counterfactual::MarginalDifference)).unwrap();
     assert!(marginal.contributions.iter().all(|c| c.delta == Some(0.0)), "{marginal:?}");
+    // J_cf,i is computed where Δ is taken against it, and only there.
+    assert!(paper.contributions.iter().all(|c| c.counterfactual_j == Some(1.0)), "{paper:?}");
+    assert!(marginal.contributions.iter().all(|c| c.counterfactual_j.is_none()), "{marginal:?}");
     // A UAV that starts seeing a car nobody else sees gains its confidence either way.
     let alone = car(50.0);
     let now = [UavStep { uav: UavId(0), pose: p0, detections: &alone }];

@@ -124,7 +124,8 @@ pub struct UavContribution {
     pub uav: UavId,
     /// J_cf,i(k) (J with i's detections of k−1 in place of those of k; without a previous step, J with UAV i
     /// left out), where Δ_i is taken against it. With [`Counterfactual::MarginalDifference`] Δ_i does not use
-    /// it and it is not computed: it was one of three counterfactual scorings per UAV, a third of Algorithm 1.
+    /// it and it is not computed: it was the costliest of three counterfactual scorings per UAV, half of
+    /// Algorithm 1's time (BENCHMARKS.md).
     pub counterfactual_j: Option<f64>,
     /// ‖W·(x_i(k) − x_i(k−1))‖, when UAV i has a previous step.
     pub step_norm: Option<f64>,

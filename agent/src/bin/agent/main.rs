@@ -22,8 +22,8 @@ enum Command {
 }
 
 /// Zenoh's runtimes of an agent, unless `ZENOH_RUNTIME` says otherwise: its receiving, sending, accepting and
-/// timer tasks handed over to the one application runtime, so that an agent, which moves five small messages and
-/// one frame a step, wakes one Zenoh thread instead of five. Measured with `swarm bench-scale --sizes 4,16,64`
+/// timer tasks handed over to the one application runtime, so that an agent, which moves a few small messages and
+/// one frame a step, runs its Zenoh work on that runtime's two threads instead of six of Zenoh's own. Measured with `swarm bench-scale --sizes 4,16,64`
 /// alternating against Zenoh's defaults (BENCHMARKS.md): ratio to the ideal 0.69 → 0.71 / 0.75 → 0.78 /
 /// 0.71 → 0.73 (medians), no step missing. Only the agents: the router keeps Zenoh's defaults (one thread for
 /// all its receiving made 80 agents joining at once lose their liveliness).

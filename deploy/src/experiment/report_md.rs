@@ -71,7 +71,9 @@ pose (exp(−d²/2h²): h = 10 m 59.48, h = 20 m 58.26, h = 15 m with T = 120 58
 only objects some UAV saw within 1.5 m at k−1: 55.90; 3 m: 53.81). With the ridge chosen by GCV (the default, \
 62.34 on the same seeds; none kept either): α(k) = 1.1 − k/200 62.33 and 1.1 − k/240 59.54, m = 20 candidates \
 61.87 and m = 10 60.94, ψ̄ = 20° 62.85 (18 of 32 seeds better, median per-seed ratio 1.016: within the noise), \
-offsets uniform in the radius 62.40, T = 45 62.49. \
+offsets uniform in the radius 62.40, T = 45 62.49, and a term linear in each sample's age in the fit, so that \
+drift of m_i over the window (a linear trend in time explains 11 % of its variance within 60 steps of a UAV that \
+stays put) is not read as a slope in the pose: 60.21, 11 of 32 seeds better. \
 `[algorithm] preset = \"paper\"` selects the paper's method \
 (Algorithms 1 and 2) in one line.";
 

@@ -30,6 +30,8 @@ pub struct World {
     index: SolidIndex,
     /// Solids taller than the lowest flight altitude minus clearance: what a UAV can hit.
     obstacles: Vec<Solid>,
+    /// `obstacles` by map cell: the physics asks 20 times per simulated second per UAV whether it is blocked.
+    obstacle_index: SolidIndex,
 }
 
 impl World {
@@ -37,7 +39,8 @@ impl World {
         let city = City::generate(seed);
         let traffic = Traffic::generate(&city, seed);
         let index = SolidIndex::new(&city.solids, 32.0);
-        let obstacles = city.solids.iter().filter(|s| s.top() > 12.0).copied().collect();
+        let obstacles: Vec<Solid> = city.solids.iter().filter(|s| s.top() > 12.0).copied().collect();
+        let obstacle_index = SolidIndex::new(&obstacles, 16.0);
         Self {
             city,
             traffic,
@@ -48,6 +51,7 @@ impl World {
             traffic_moves: true,
             index,
             obstacles,
+            obstacle_index,
         }
     }
 
@@ -59,14 +63,32 @@ impl World {
         self.uavs.remove(&id).is_some()
     }
 
-    /// A UAV at (x, y) and `altitude` would touch a building, or another UAV (`except` itself).
-    fn blocked(&self, except: UavId, x: f64, y: f64, altitude: f64) -> bool {
+    /// A UAV at (x, y) and `altitude` would touch a building, or one of the UAVs `others`.
+    fn blocked(&self, others: &[UavId], x: f64, y: f64, altitude: f64) -> bool {
         let r = self.limits.radius_m;
-        let building = self.obstacles.iter().any(|s| s.top() > altitude - r && s.footprint_contains(x, y, r));
-        let uav = self.uavs.iter().any(|(id, u)| {
-            *id != except && (u.altitude - altitude).abs() < 2.0 * r && (u.pose.x - x).hypot(u.pose.y - y) < 2.0 * r
+        // A point within r of a footprint lies within r·√2 (< 2r) of it along each axis, and the index files each
+        // solid under every cell its bounding box meets: the cells of [x ± 2r, y ± 2r] hold every candidate.
+        let building = self.obstacle_index.any_near([x - 2.0 * r, y - 2.0 * r], [x + 2.0 * r, y + 2.0 * r], |i| {
+            let s = &self.obstacles[i as usize];
+            s.top() > altitude - r && s.footprint_contains(x, y, r)
         });
-        building || uav
+        building
+            || others.iter().any(|id| {
+                let u = &self.uavs[id];
+                (u.pose.x - x).hypot(u.pose.y - y) < 2.0 * r
+            })
+    }
+
+    /// The UAVs other than `uav` close enough in altitude to touch it (altitudes are fixed in flight): the
+    /// others' checks would all fail on altitude, and with 64 UAVs checking each other at every substep they
+    /// were about 0.4 ms of the step's serial tail.
+    fn within_reach(&self, uav: UavId, altitude: f64) -> Vec<UavId> {
+        let r = self.limits.radius_m;
+        self.uavs
+            .iter()
+            .filter(|(id, u)| **id != uav && (u.altitude - altitude).abs() < 2.0 * r)
+            .map(|(id, _)| *id)
+            .collect()
     }
 
     /// Advances physics and traffic by one step.
@@ -75,12 +97,13 @@ impl World {
             u.collided = false;
         }
         let ids: Vec<UavId> = self.uavs.keys().copied().collect();
+        let reach: Vec<Vec<UavId>> = ids.iter().map(|id| self.within_reach(*id, self.uavs[id].altitude)).collect();
         let substeps = (STEP_S / PHYSICS_DT_S).round() as usize;
         for _ in 0..substeps {
-            for id in &ids {
+            for (id, others) in ids.iter().zip(&reach) {
                 let mut uav = self.uavs[id];
                 let altitude = uav.altitude;
-                uav.advance(PHYSICS_DT_S, &self.limits, |x, y| self.blocked(*id, x, y, altitude));
+                uav.advance(PHYSICS_DT_S, &self.limits, |x, y| self.blocked(others, x, y, altitude));
                 self.uavs.insert(*id, uav);
             }
         }
@@ -142,6 +165,55 @@ mod tests {
         assert!(u.collided, "{u:?}");
         assert!(!tower.footprint_contains(u.pose.x, u.pose.y, 0.0));
         assert!(u.pose.x > start.x + 2.0, "it flew until it touched");
+    }
+
+    #[test]
+    fn uavs_on_neighbouring_slots_collide_and_those_far_apart_in_altitude_pass() {
+        // Two UAVs flying head-on along the same line, with the buildings taken away.
+        let meet = |slot_b: u32| {
+            let mut world = World::new(3, CameraSpec::default());
+            world.obstacles.clear();
+            world.obstacle_index = SolidIndex::new(&[], 16.0);
+            world.spawn(UavId(0), 0, MonitorPose::new(-3.0, 0.0, 0.0));
+            world.spawn(UavId(1), slot_b, MonitorPose::new(3.0, 0.0, 0.0));
+            world.uavs.get_mut(&UavId(0)).unwrap().target = MonitorPose::new(3.0, 0.0, 0.0);
+            world.uavs.get_mut(&UavId(1)).unwrap().target = MonitorPose::new(-3.0, 0.0, 0.0);
+            world.advance();
+            world.advance();
+            (world.uavs[&UavId(0)], world.uavs[&UavId(1)])
+        };
+        let (a, b) = meet(1); // 0.5 m above: within two radii
+        assert!(a.collided || b.collided, "{a:?} {b:?}");
+        assert!(a.pose.x < b.pose.x, "they did not pass through each other");
+        let (a, b) = meet(4); // 2 m above
+        assert!(!a.collided && !b.collided && a.pose.x > b.pose.x, "they passed: {a:?} {b:?}");
+    }
+
+    #[test]
+    fn the_obstacle_index_answers_as_a_scan_of_every_obstacle() {
+        let world = World::new(2, CameraSpec::default());
+        let r = world.limits.radius_m;
+        let scan = |x: f64, y: f64, altitude: f64| {
+            world.obstacles.iter().any(|s| s.top() > altitude - r && s.footprint_contains(x, y, r))
+        };
+        let (mut blocked, mut free) = (0, 0);
+        // Points around and inside every tenth obstacle's footprint, at two altitudes, and a coarse grid.
+        let near = world.obstacles.iter().step_by(10).flat_map(|s| {
+            let (hx, hy) = (s.half[0] + 2.0 * r, s.half[1] + 2.0 * r);
+            (0..24).map(move |i| {
+                let t = i as f64 * 0.2618;
+                (s.center.x + hx * 1.1 * t.cos(), s.center.y + hy * 1.1 * t.sin())
+            })
+        });
+        let grid = (-60..=60).flat_map(|i| (-60..=60).map(move |j| (i as f64 * 5.3, j as f64 * 5.3)));
+        for (x, y) in near.chain(grid) {
+            for altitude in [14.0, 30.0] {
+                let expected = scan(x, y, altitude);
+                assert_eq!(world.blocked(&[], x, y, altitude), expected, "({x}, {y}) at {altitude} m");
+                if expected { blocked += 1 } else { free += 1 }
+            }
+        }
+        assert!(blocked > 100 && free > 100, "both answers were checked: {blocked} blocked, {free} free");
     }
 
     #[test]

@@ -73,7 +73,15 @@ only objects some UAV saw within 1.5 m at k−1: 55.90; 3 m: 53.81). With the ri
 61.87 and m = 10 60.94, ψ̄ = 20° 62.85 (18 of 32 seeds better, median per-seed ratio 1.016: within the noise), \
 offsets uniform in the radius 62.40, T = 45 62.49, and a term linear in each sample's age in the fit, so that \
 drift of m_i over the window (a linear trend in time explains 11 % of its variance within 60 steps of a UAV that \
-stays put) is not read as a slope in the pose: 60.21, 11 of 32 seeds better. \
+stays put) is not read as a slope in the pose: 60.21, 11 of 32 seeds better. Later, on the same seeds (62.34 \
+again to two decimals on a machine with AVX-512): a ridge that grows with the monomial's degree (λ·c^(d−1) for \
+degree d: c = 10 61.29, c = 3 60.72, c = 0.3 58.66); holding the pose when the fit rates it above every \
+candidate 61.37; kernel ridge regression instead of the cubic (a linear trend plus a Gaussian bump per sample, λ \
+and the length scale chosen by GCV: 1, 2 or 4 steps 60.50; 3, 6 or 12 steps 59.64); and samples freed of the \
+traffic's noise by waiting one step, UAV i's marginal at k−1 counted over the objects some detection of step k \
+confirms (same class within 1.5 m: 59.91; 3 m: 60.34), paired with x_i(k−1) — against 59.81 for the same \
+one-step delay with nothing filtered: the delay alone costs 4 %, what the filter removes was worth under 1 %. The \
+freshest sample, at the pose the candidates are drawn around, is what the choice leans on. \
 `[algorithm] preset = \"paper\"` selects the paper's method \
 (Algorithms 1 and 2) in one line.";
 

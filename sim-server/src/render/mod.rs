@@ -81,6 +81,13 @@ impl SolidIndex {
         )
     }
 
+    /// Whether `hit` holds for any solid whose cells meet the box [lo, hi] (a solid may be offered more than
+    /// once; no allocation, unlike [`SolidIndex::query`]).
+    pub fn any_near(&self, lo: [f64; 2], hi: [f64; 2], mut hit: impl FnMut(u32) -> bool) -> bool {
+        let (x0, x1, y0, y1) = Self::span(self.origin, self.cell, self.nx, self.ny, lo, hi);
+        (x0..=x1).any(|x| (y0..=y1).any(|y| self.cells[x * self.ny + y].iter().any(|&i| hit(i))))
+    }
+
     /// Indices of the solids whose cells meet the box [lo, hi], each once, in increasing order.
     pub fn query(&self, lo: [f64; 2], hi: [f64; 2]) -> Vec<u32> {
         let (x0, x1, y0, y1) = Self::span(self.origin, self.cell, self.nx, self.ny, lo, hi);

@@ -68,7 +68,7 @@ impl World {
         let r = self.limits.radius_m;
         // A point within r of a footprint lies within r·√2 (< 2r) of it along each axis, and the index files each
         // solid under every cell its bounding box meets: the cells of [x ± 2r, y ± 2r] hold every candidate.
-        let building = self.obstacle_index.any_near([x - 2.0 * r, y - 2.0 * r], [x + 2.0 * r, y + 2.0 * r], |i| {
+        let building = self.obstacle_index.near([x - 2.0 * r, y - 2.0 * r], [x + 2.0 * r, y + 2.0 * r]).any(|i| {
             let s = &self.obstacles[i as usize];
             s.top() > altitude - r && s.footprint_contains(x, y, r)
         });
@@ -82,8 +82,8 @@ impl World {
     /// The UAVs other than `uav` close enough in altitude to touch it (altitudes are fixed in flight): the
     /// others' checks would all fail on altitude, and with 64 UAVs checking each other at every substep they
     /// were about 0.4 ms of the step's serial tail.
-    fn within_reach(&self, uav: UavId, altitude: f64) -> Vec<UavId> {
-        let r = self.limits.radius_m;
+    fn within_reach(&self, uav: UavId) -> Vec<UavId> {
+        let (r, altitude) = (self.limits.radius_m, self.uavs[&uav].altitude);
         self.uavs
             .iter()
             .filter(|(id, u)| **id != uav && (u.altitude - altitude).abs() < 2.0 * r)
@@ -97,7 +97,7 @@ impl World {
             u.collided = false;
         }
         let ids: Vec<UavId> = self.uavs.keys().copied().collect();
-        let reach: Vec<Vec<UavId>> = ids.iter().map(|id| self.within_reach(*id, self.uavs[id].altitude)).collect();
+        let reach: Vec<Vec<UavId>> = ids.iter().map(|id| self.within_reach(*id)).collect();
         let substeps = (STEP_S / PHYSICS_DT_S).round() as usize;
         for _ in 0..substeps {
             for (id, others) in ids.iter().zip(&reach) {

@@ -81,18 +81,16 @@ impl SolidIndex {
         )
     }
 
-    /// Whether `hit` holds for any solid whose cells meet the box [lo, hi] (a solid may be offered more than
-    /// once; no allocation, unlike [`SolidIndex::query`]).
-    pub fn any_near(&self, lo: [f64; 2], hi: [f64; 2], mut hit: impl FnMut(u32) -> bool) -> bool {
+    /// Indices of the solids whose cells meet the box [lo, hi]; a solid meeting several of those cells comes
+    /// once per cell.
+    pub fn near(&self, lo: [f64; 2], hi: [f64; 2]) -> impl Iterator<Item = u32> + '_ {
         let (x0, x1, y0, y1) = Self::span(self.origin, self.cell, self.nx, self.ny, lo, hi);
-        (x0..=x1).any(|x| (y0..=y1).any(|y| self.cells[x * self.ny + y].iter().any(|&i| hit(i))))
+        (x0..=x1).flat_map(move |x| (y0..=y1).flat_map(move |y| self.cells[x * self.ny + y].iter().copied()))
     }
 
     /// Indices of the solids whose cells meet the box [lo, hi], each once, in increasing order.
     pub fn query(&self, lo: [f64; 2], hi: [f64; 2]) -> Vec<u32> {
-        let (x0, x1, y0, y1) = Self::span(self.origin, self.cell, self.nx, self.ny, lo, hi);
-        let mut out: Vec<u32> =
-            (x0..=x1).flat_map(|x| (y0..=y1).flat_map(move |y| self.cells[x * self.ny + y].iter().copied())).collect();
+        let mut out: Vec<u32> = self.near(lo, hi).collect();
         out.sort_unstable();
         out.dedup();
         out

@@ -81,7 +81,12 @@ and the length scale chosen by GCV: 1, 2 or 4 steps 60.50; 3, 6 or 12 steps 59.6
 traffic's noise by waiting one step, UAV i's marginal at k−1 counted over the objects some detection of step k \
 confirms (same class within 1.5 m: 59.91; 3 m: 60.34), paired with x_i(k−1) — against 59.81 for the same \
 one-step delay with nothing filtered: the delay alone costs 4 %, what the filter removes was worth under 1 %. The \
-freshest sample, at the pose the candidates are drawn around, is what the choice leans on. \
+freshest sample, at the pose the candidates are drawn around, is what the choice leans on. On a third machine \
+(62.34 again): the pose encoded in φ by the point L metres ahead along the camera's heading instead of the UAV's \
+position, since the camera looks 45° down and sees objects up to about 100 m ahead, so a yaw change moves what it \
+sees more than a stride does (L = 14 m, where the optical axis meets the ground: 61.66; L = 25 m: 60.89; 16 and 15 \
+of 32 seeds better), and a slower step schedule, α(k) = 1.1 − k/600 (62.81, 16 of 32 better, median per-seed \
+ratio 0.999) or α = 1.1 throughout (60.95). \
 `[algorithm] preset = \"paper\"` selects the paper's method \
 (Algorithms 1 and 2) in one line.";
 

@@ -64,29 +64,71 @@ per-seed median ratios 1.06 / 0.98 / 0.99), a relocation threshold of 0.4 (no ch
 view model that scored candidates by the UAV's own detections of the last 5 steps they would keep in frame \
 unseen by the others (weight 1: +2 % / −3 % / +0.5 %; weight 3: +2 % / −1 % / −7 %; removed). What \
 separates ConvCAO from the semi-exhaustive search in this city is how fast and how high one UAV climbs its own \
-noisy objective, not UAVs wasted on shared ground. Area #3, the weakest, on development seeds 100–131 (mean final J 59.19 with the defaults of the time, a fixed ridge; none kept): \
-ρ = 6.5 m 59.66, α(k) = 1 throughout 58.12, ψ̄ = 15° 59.50, T = 90 58.88, m = 80 candidates 58.32, samples weighted by their distance from the current \
-pose (exp(−d²/2h²): h = 10 m 59.48, h = 20 m 58.26, h = 15 m with T = 120 58.02), optimism in the choice \
-(Ĵ_i + κ × the fit's standard error: κ = 0.3 58.44, κ = 1 54.91), and a Δ over still objects only (m_i counting \
-only objects some UAV saw within 1.5 m at k−1: 55.90; 3 m: 53.81). With the ridge chosen by GCV (the default, \
-62.34 on the same seeds; none kept either): α(k) = 1.1 − k/200 62.33 and 1.1 − k/240 59.54, m = 20 candidates \
-61.87 and m = 10 60.94, ψ̄ = 20° 62.85 (18 of 32 seeds better, median per-seed ratio 1.016: within the noise), \
-offsets uniform in the radius 62.40, T = 45 62.49, and a term linear in each sample's age in the fit, so that \
-drift of m_i over the window (a linear trend in time explains 11 % of its variance within 60 steps of a UAV that \
-stays put) is not read as a slope in the pose: 60.21, 11 of 32 seeds better. Later, on the same seeds (62.34 \
-again to two decimals on a machine with AVX-512): a ridge that grows with the monomial's degree (λ·c^(d−1) for \
-degree d: c = 10 61.29, c = 3 60.72, c = 0.3 58.66); holding the pose when the fit rates it above every \
-candidate 61.37; kernel ridge regression instead of the cubic (a linear trend plus a Gaussian bump per sample, λ \
-and the length scale chosen by GCV: 1, 2 or 4 steps 60.50; 3, 6 or 12 steps 59.64); and samples freed of the \
-traffic's noise by waiting one step, UAV i's marginal at k−1 counted over the objects some detection of step k \
-confirms (same class within 1.5 m: 59.91; 3 m: 60.34), paired with x_i(k−1) — against 59.81 for the same \
-one-step delay with nothing filtered: the delay alone costs 4 %, what the filter removes was worth under 1 %. The \
-freshest sample, at the pose the candidates are drawn around, is what the choice leans on. On a third machine \
-(62.34 again): the pose encoded in φ by the point L metres ahead along the camera's heading instead of the UAV's \
-position, since the camera looks 45° down and sees objects up to about 100 m ahead, so a yaw change moves what it \
-sees more than a stride does (L = 14 m, where the optical axis meets the ground: 61.66; L = 25 m: 60.89; 16 and 15 \
-of 32 seeds better), and a slower step schedule, α(k) = 1.1 − k/600 (62.81, 16 of 32 better, median per-seed \
-ratio 0.999) or α = 1.1 throughout (60.95). \
+noisy objective, not UAVs wasted on shared ground.\n\n\
+### Area #3: what else was tried\n\n\
+Area #3, the weakest, on development seeds 100–131 (4 UAVs, 200 steps, mean final J over the 32 seeds; none \
+kept). First with the defaults of the time, a fixed ridge (59.19), then with the ridge chosen by GCV, the default \
+(62.34; the same to two decimals on three machines). \"Better\" counts the seeds on which the change beat the \
+default, where it was counted.\n\n\
+| change | mean final J | default | better |\n\
+| --- | --- | --- | --- |\n\
+| ρ = 6.5 m | 59.66 | 59.19 | |\n\
+| α(k) = 1 throughout | 58.12 | 59.19 | |\n\
+| ψ̄ = 15° | 59.50 | 59.19 | |\n\
+| T = 90 | 58.88 | 59.19 | |\n\
+| m = 80 candidates | 58.32 | 59.19 | |\n\
+| samples weighted by their distance from the current pose, exp(−d²/2h²): h = 10 m / 20 m / 15 m with T = 120 | \
+59.48 / 58.26 / 58.02 | 59.19 | |\n\
+| optimism in the choice, Ĵ_i + κ × the fit's standard error: κ = 0.3 / 1 | 58.44 / 54.91 | 59.19 | |\n\
+| a Δ over still objects only (m_i counting objects some UAV saw within 1.5 m / 3 m at k−1) | 55.90 / 53.81 | \
+59.19 | |\n\
+| α(k) = 1.1 − k/200 / 1.1 − k/240 | 62.33 / 59.54 | 62.34 | |\n\
+| α(k) = 1.1 − k/600 / 1.1 throughout | 62.81 / 60.95 | 62.34 | 16 / 32 |\n\
+| m = 20 / 10 / 60 candidates | 61.87 / 60.94 / 60.34 | 62.34 | 12 / 32 with m = 60 |\n\
+| ψ̄ = 20° | 62.85 | 62.34 | 18 / 32 (median ratio 1.016) |\n\
+| ψ̄ = 30° | 62.51 | 62.34 | 19 / 32 (1.008) |\n\
+| ψ̄ = 20° with α(k) = 1.1 − k/600 | 62.75 | 62.34 | 18 / 32 (1.006) |\n\
+| ρ = 6.5 m with ψ̄ = 20° | 62.45 | 62.34 | 14 / 32 |\n\
+| offsets uniform in the radius | 62.40 | 62.34 | |\n\
+| T = 45 | 62.49 | 62.34 | |\n\
+| a term linear in each sample's age in the fit, so that drift of m_i over the window (a linear trend in time \
+explains 11 % of its variance within 60 steps of a UAV that stays put) is not read as a slope in the pose | 60.21 \
+| 62.34 | 11 / 32 |\n\
+| a ridge that grows with the monomial's degree, λ·c^(d−1): c = 10 / 3 / 0.3 | 61.29 / 60.72 / 58.66 | 62.34 | |\n\
+| holding the pose when the fit rates it above every candidate | 61.37 | 62.34 | |\n\
+| kernel ridge regression instead of the cubic (a linear trend plus a Gaussian bump per sample, λ and the length \
+scale by GCV): 1, 2 or 4 steps / 3, 6 or 12 steps | 60.50 / 59.64 | 62.34 | |\n\
+| samples freed of the traffic's noise by waiting one step: UAV i's marginal at k−1 over the objects some detection \
+of step k confirms (same class within 1.5 m / 3 m), paired with x_i(k−1); the same delay with nothing filtered | \
+59.91 / 60.34; 59.81 | 62.34 | |\n\
+| the pose in φ by the point L metres ahead along the camera's heading (the camera looks 45° down and sees objects \
+up to about 100 m ahead, so a yaw change moves what it sees more than a stride does): L = 14 m (where the optical \
+axis meets the ground) / 25 m | 61.66 / 60.89 | 62.34 | 16 / 32, 15 / 32 |\n\
+| persistence: Ĵ_i + κ × (the candidate's offset · the direction of the last move) / the stride, κ = 0.3 / 1 | \
+61.52 / 59.49 | 62.34 | 12 / 32, 9 / 32 |\n\
+| the fit on prewhitened samples, for noise that persists from step to step (least squares for AR(1) noise: \
+J_i(ℓ) − a·J_i(ℓ−1) on φ(x_i(ℓ)) − a·φ(x_i(ℓ−1))): a = 0.3 / 0.6 / 0.85 | 63.32 / 62.32 / 61.35 | 62.34 | \
+15 / 32, 14 / 32, 16 / 32 |\n\n\
+Thirty-two seeds resolve about ±2 % of the mean; nothing since the GCV ridge moved it by more than that in the \
+right direction. The one-step delay costs 4 % where what its filter removes was worth under 1 %: the freshest \
+sample, at the pose the candidates are drawn around, is what the choice leans on, and a bias towards the last \
+direction (persistence) costs as much as it weighs.\n\n\
+Why area #3 stops short, measured on the same seeds. **The traffic's motion, not the search.** With `[sim] \
+frozen_traffic = true` (every vehicle and person stays where it stood at step 0: the same objects, none moving), \
+ConvCAO ends at 71.85 instead of 62.34 (27 of 32 seeds higher), 1.89 × staying put instead of 1.68 (medians of \
+the per-seed ratios; stay itself 38.09 against 37.42), and climbs 1.69 instead of 1.46, while the semi-exhaustive \
+search gains nothing from it (seeds 100–103, 80 steps, J over steps 30–79: 64.24 frozen, 65.43 moving). The search \
+is the same in both worlds; what differs is the noise: objects driving into and out of one UAV's view change its \
+m_i from step to step by about as much as a stride does (standard deviation 1.03 for a UAV that stays put). \
+**The UAVs gain where they are.** Over 200 steps a UAV flies 527 m on average and ends a median 31 m from where it \
+began, hardly farther than the random walk's 29 m (508 m flown): it gains by placing and turning its camera within \
+a few strides (those that turned more gained more: the gain in m_i correlates 0.43 with the net yaw change, 0.28 \
+with the net displacement), and with the traffic frozen it gains more while moving less (28 m). **No common noise \
+to subtract.** With the UAVs staying put (seeds 100–115), the step-to-step changes of the four m_i are \
+uncorrelated (mean pairwise correlation 0.007), and their lag-1 autocorrelation is −0.17 where \
+noise independent from sample to sample would give −0.5: most of it persists from one step to the next, so a \
+window of T samples averages it down less than T suggests, and prewhitening the fit for it (the last row above) \
+did not help either.\n\n\
 `[algorithm] preset = \"paper\"` selects the paper's method \
 (Algorithms 1 and 2) in one line.";
 

@@ -37,7 +37,8 @@ pub struct ExperimentArgs {
     out: PathBuf,
     /// An earlier suite's j.csv: take the runs of the baselines (stay, random walk, semi-exhaustive, ConvCAO in
     /// the paper's form) from it instead of flying them again, once each one's first seed, flown again, gives the
-    /// same J(k) bit for bit (one differing step stops the run: the code flies that baseline differently now)
+    /// same J(k) bit for bit (one differing step stops the run: the code flies that baseline differently now).
+    /// --out remembers it: resuming that directory without --reuse is refused rather than flying them all
     #[arg(long)]
     reuse: Option<PathBuf>,
     /// Worker threads, one run each at a time
@@ -96,6 +97,7 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
         Some(path) => plan_reuse(path, &conditions)?,
         None => (reuse::Stored::new(), Vec::new()),
     };
+    guard_reused(&args.out, args.reuse.as_deref(), &conditions, &reused)?;
     let checks: Vec<Condition> =
         reused.iter().map(|c| Condition { seeds: c.seeds[..1].to_vec(), ..c.clone() }).collect();
     let flown: Vec<Condition> = conditions.iter().filter(|c| !reused.contains(c)).cloned().collect();
@@ -126,6 +128,43 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
         started.elapsed().as_secs_f64(),
         args.out.display()
     );
+    Ok(())
+}
+
+/// Where an output directory records the conditions whose runs came from a `--reuse` file: they have no run
+/// directory of their own past the first seed, so resuming without `--reuse` would fly all of them again.
+const REUSE_RECORD: &str = "reused-from.txt";
+
+/// Refuses to resume `out` without `--reuse` when the runs of a condition asked for again were taken from a
+/// file (hours of flying a user did not ask for), and records this invocation's reused conditions otherwise.
+fn guard_reused(
+    out: &Path,
+    reuse: Option<&Path>,
+    conditions: &[Condition],
+    reused: &[Condition],
+) -> anyhow::Result<()> {
+    let record = out.join(REUSE_RECORD);
+    if reuse.is_none()
+        && let Ok(text) = std::fs::read_to_string(&record)
+    {
+        let mut lines = text.lines();
+        let from = lines.next().unwrap_or("");
+        let ids: Vec<&str> = lines.collect();
+        let taken: Vec<String> = conditions.iter().map(|c| c.id()).filter(|id| ids.contains(&id.as_str())).collect();
+        if !taken.is_empty() {
+            bail!(
+                "{} holds the runs of {} taken from {from} (`--reuse`), not flown here: without it they would all be \
+                 flown again. Pass `--reuse {from}` again, or choose another --out",
+                out.display(),
+                taken.join(", ")
+            );
+        }
+    }
+    if let Some(path) = reuse {
+        let ids: Vec<String> = reused.iter().map(|c| c.id()).collect();
+        std::fs::write(&record, format!("{}\n{}\n", path.display(), ids.join("\n")))
+            .with_context(|| format!("cannot write {}", record.display()))?;
+    }
     Ok(())
 }
 

@@ -97,7 +97,9 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
         Some(path) => plan_reuse(path, &conditions)?,
         None => (reuse::Stored::new(), Vec::new()),
     };
-    guard_reused(&args.out, args.reuse.as_deref(), &conditions, &reused)?;
+    if args.reuse.is_none() {
+        refuse_resuming_reused(&args.out, &conditions)?;
+    }
     let checks: Vec<Condition> =
         reused.iter().map(|c| Condition { seeds: c.seeds[..1].to_vec(), ..c.clone() }).collect();
     let flown: Vec<Condition> = conditions.iter().filter(|c| !reused.contains(c)).cloned().collect();
@@ -105,6 +107,7 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
     if let Some(path) = &args.reuse {
         reuse::check(&report::load(&args.out, &checks)?, &stored)
             .map_err(|e| anyhow::anyhow!("--reuse {}: {e}", path.display()))?;
+        record_reused(&args.out, path, &reused)?;
     }
     let mut flown_runs = report::load(&args.out, &flown)?.into_iter();
     let all: Vec<ConditionRuns> = conditions
@@ -136,36 +139,30 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
 const REUSE_RECORD: &str = "reused-from.txt";
 
 /// Refuses to resume `out` without `--reuse` when the runs of a condition asked for again were taken from a
-/// file (hours of flying a user did not ask for), and records this invocation's reused conditions otherwise.
-fn guard_reused(
-    out: &Path,
-    reuse: Option<&Path>,
-    conditions: &[Condition],
-    reused: &[Condition],
-) -> anyhow::Result<()> {
-    let record = out.join(REUSE_RECORD);
-    if reuse.is_none()
-        && let Ok(text) = std::fs::read_to_string(&record)
-    {
-        let mut lines = text.lines();
-        let from = lines.next().unwrap_or("");
-        let ids: Vec<&str> = lines.collect();
-        let taken: Vec<String> = conditions.iter().map(|c| c.id()).filter(|id| ids.contains(&id.as_str())).collect();
-        if !taken.is_empty() {
-            bail!(
-                "{} holds the runs of {} taken from {from} (`--reuse`), not flown here: without it they would all be \
-                 flown again. Pass `--reuse {from}` again, or choose another --out",
-                out.display(),
-                taken.join(", ")
-            );
-        }
-    }
-    if let Some(path) = reuse {
-        let ids: Vec<String> = reused.iter().map(|c| c.id()).collect();
-        std::fs::write(&record, format!("{}\n{}\n", path.display(), ids.join("\n")))
-            .with_context(|| format!("cannot write {}", record.display()))?;
+/// file (hours of flying a user did not ask for).
+fn refuse_resuming_reused(out: &Path, conditions: &[Condition]) -> anyhow::Result<()> {
+    let Ok(text) = std::fs::read_to_string(out.join(REUSE_RECORD)) else { return Ok(()) };
+    let mut lines = text.lines();
+    let from = lines.next().unwrap_or("");
+    let ids: Vec<&str> = lines.collect();
+    let taken: Vec<String> = conditions.iter().map(|c| c.id()).filter(|id| ids.contains(&id.as_str())).collect();
+    if !taken.is_empty() {
+        bail!(
+            "{} holds the runs of {} taken from {from} (`--reuse`), not flown here: without it they would all be \
+             flown again. Pass `--reuse {from}` again, or choose another --out",
+            out.display(),
+            taken.join(", ")
+        );
     }
     Ok(())
+}
+
+/// Records, once their check has passed, the conditions this invocation took from `path`.
+fn record_reused(out: &Path, path: &Path, reused: &[Condition]) -> anyhow::Result<()> {
+    let record = out.join(REUSE_RECORD);
+    let ids: Vec<String> = reused.iter().map(|c| c.id()).collect();
+    std::fs::write(&record, format!("{}\n{}\n", path.display(), ids.join("\n")))
+        .with_context(|| format!("cannot write {}", record.display()))
 }
 
 /// The stored runs of `path`, and the conditions it lets this experiment reuse (at least one).

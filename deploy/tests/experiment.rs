@@ -90,7 +90,7 @@ fn a_baseline_is_reused_only_when_its_first_seed_reproduces() {
     let again = scratch("reuse-to");
     let reuse = ["--reuse", stored.to_str().unwrap(), "--quiet"];
     let (ok, log) = swarm(&[&args[..], &["--out", again.to_str().unwrap()], &reuse[..]].concat());
-    assert!(ok && log.contains("3 reused after flying 1 again"), "{log}");
+    assert!(ok && log.contains("1 run now") && log.contains("3 taken from the file, checked against 1"), "{log}");
     assert!(again.join("runs/stay-a1-n2/seed-0").is_dir() && !again.join("runs/stay-a1-n2/seed-1").exists());
     let final_csv = |dir: &Path| std::fs::read_to_string(dir.join("final.csv")).unwrap();
     assert_eq!(final_csv(&again), final_csv(&first), "the reused runs' figures are the stored ones");
@@ -99,7 +99,7 @@ fn a_baseline_is_reused_only_when_its_first_seed_reproduces() {
     assert!(!ok && err.contains("stay-a1-n2") && err.contains(&format!("--reuse {}", stored.display())), "{err}");
     assert!(!again.join("runs/stay-a1-n2/seed-1").exists(), "a reused run was flown");
     let (ok, log) = swarm(&[&args[..], &["--out", again.to_str().unwrap()], &reuse[..]].concat());
-    assert!(ok && log.contains("0 run now"), "{log}");
+    assert!(ok && log.contains("0 run now, 1 found finished, 3 taken from the file"), "{log}");
 
     // One J value changed in the last digit: the check run no longer matches and nothing is reused.
     let text = std::fs::read_to_string(&stored).unwrap();

@@ -122,7 +122,7 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
     let reuse = if reused.is_empty() {
         String::new()
     } else {
-        format!(", {taken} reused after flying {} again to check them", checks.len())
+        format!(", {taken} taken from the file, checked against {} of them flown here", checks.len())
     };
     let asked: usize = flown.iter().chain(&checks).map(|c| c.seeds.len()).sum();
     println!(

@@ -101,6 +101,15 @@ fn a_baseline_is_reused_only_when_its_first_seed_reproduces() {
     let (ok, log) = swarm(&[&args[..], &["--out", again.to_str().unwrap()], &reuse[..]].concat());
     assert!(ok && log.contains("0 run now, 1 found finished, 3 taken from the file"), "{log}");
 
+    // More seeds than the file holds: the stored ones are taken, the others flown.
+    let more = scratch("reuse-more");
+    let five = ["experiment", "--policy", "stay", "--area", "1", "--uavs", "2", "--steps", "5", "--seeds", "0..5"];
+    let (ok, log) = swarm(&[&five[..], &["--out", more.to_str().unwrap()], &reuse[..]].concat());
+    assert!(ok && log.contains("5 runs (3 run now") && log.contains("3 taken from the file"), "{log}");
+    assert!(more.join("runs/stay-a1-n2/seed-4").is_dir() && !more.join("runs/stay-a1-n2/seed-2").exists());
+    let (stored_lines, topped) = (final_csv(&first), final_csv(&more));
+    assert!(topped.starts_with(&stored_lines) && topped.lines().count() == 6, "{topped}");
+
     // One J value changed in the last digit: the check run no longer matches and nothing is reused.
     let text = std::fs::read_to_string(&stored).unwrap();
     let line = text.lines().nth(1).unwrap();

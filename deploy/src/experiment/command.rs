@@ -102,29 +102,47 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
     }
     let checks: Vec<Condition> =
         reused.iter().map(|c| Condition { seeds: c.seeds[..1].to_vec(), ..c.clone() }).collect();
+    // Seeds of a reused condition that the file lacks (a suite given more seeds of a baseline) are flown here.
+    let topped_up: Vec<Condition> = reused
+        .iter()
+        .map(|c| Condition { seeds: reuse::missing_seeds(c, &stored), ..c.clone() })
+        .filter(|c| !c.seeds.is_empty())
+        .collect();
     let flown: Vec<Condition> = conditions.iter().filter(|c| !reused.contains(c)).cloned().collect();
-    let ran = suite::execute(&base, &[&flown[..], &checks[..]].concat(), &args.out, workers, progress)?;
+    let ran = suite::execute(&base, &[&flown[..], &checks[..], &topped_up[..]].concat(), &args.out, workers, progress)?;
     if let Some(path) = &args.reuse {
         reuse::check(&report::load(&args.out, &checks)?, &stored)
             .map_err(|e| anyhow::anyhow!("--reuse {}: {e}", path.display()))?;
         record_reused(&args.out, path, &reused)?;
     }
     let mut flown_runs = report::load(&args.out, &flown)?.into_iter();
+    let mut topped_up_runs = report::load(&args.out, &topped_up)?.into_iter();
     let all: Vec<ConditionRuns> = conditions
         .iter()
-        .map(|c| if reused.contains(c) { Some(reuse::runs_of(c, &stored)) } else { flown_runs.next() })
+        .map(|c| {
+            if !reused.contains(c) {
+                return flown_runs.next();
+            }
+            let mut runs = reuse::runs_of(c, &stored);
+            if topped_up.iter().any(|t| t.id() == c.id()) {
+                runs.runs.extend(topped_up_runs.next()?.runs);
+                runs.runs.sort_by_key(|r| r.seed);
+            }
+            Some(runs)
+        })
         .collect::<Option<_>>()
         .context("a condition's runs went missing")?;
-    let note = args.reuse.as_ref().map(|path| reuse_note(path, &reused));
+    let note = args.reuse.as_ref().map(|path| reuse_note(path, &reused, &topped_up));
     write_results(&args.out, &all, args.suite.is_some(), note.as_deref())?;
     let total: usize = all.iter().map(|c| c.runs.len()).sum();
-    let taken: usize = reused.iter().map(|c| c.seeds.len()).sum();
+    let added: usize = topped_up.iter().map(|c| c.seeds.len()).sum();
+    let taken: usize = reused.iter().map(|c| c.seeds.len()).sum::<usize>() - added;
     let reuse = if reused.is_empty() {
         String::new()
     } else {
         format!(", {taken} taken from the file, checked against {} of them flown here", checks.len())
     };
-    let asked: usize = flown.iter().chain(&checks).map(|c| c.seeds.len()).sum();
+    let asked: usize = flown.iter().chain(&checks).chain(&topped_up).map(|c| c.seeds.len()).sum();
     println!(
         "{total} runs ({ran} run now, {} found finished{reuse}) in {:.0} s; results in {}",
         asked - ran,
@@ -170,7 +188,7 @@ fn plan_reuse(path: &Path, conditions: &[Condition]) -> anyhow::Result<(reuse::S
     let stored = reuse::read(path)?;
     let reused: Vec<Condition> = reuse::reusable(conditions, &stored).into_iter().cloned().collect();
     if reused.is_empty() {
-        bail!("--reuse {}: it holds every seed of none of these conditions' baselines", path.display());
+        bail!("--reuse {}: it holds the first seed of none of these conditions' baselines", path.display());
     }
     eprintln!(
         "reusing {} conditions from {} once each one's first seed, flown again, gives the same J",
@@ -180,15 +198,25 @@ fn plan_reuse(path: &Path, conditions: &[Condition]) -> anyhow::Result<(reuse::S
     Ok((stored, reused))
 }
 
-/// What REPORT.md says of the reused conditions.
-fn reuse_note(path: &Path, reused: &[Condition]) -> String {
+/// What REPORT.md says of the reused conditions, and of the seeds the file lacked and that were flown here.
+fn reuse_note(path: &Path, reused: &[Condition], topped_up: &[Condition]) -> String {
     let ids: Vec<String> = reused.iter().map(|c| format!("`{}`", c.id())).collect();
-    format!(
+    let mut note = format!(
         "The runs of {} were taken from an earlier suite's `{}` (`--reuse`) after each condition's first seed, flown \
          again by this code, gave the same J(k) at every step, bit for bit; only those check runs have logs under `runs/`.",
         ids.join(", "),
         path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned())
-    )
+    );
+    for c in topped_up {
+        let seeds: Vec<String> = c.seeds.iter().map(u64::to_string).collect();
+        note.push_str(&format!(
+            " The file held no run of `{}` for seed{} {}: flown here, with their logs under `runs/`.",
+            c.id(),
+            if c.seeds.len() == 1 { "" } else { "s" },
+            seeds.join(", ")
+        ));
+    }
+    note
 }
 
 /// The CSVs, `summary.json`, the figures and (for a suite) `REPORT.md`.

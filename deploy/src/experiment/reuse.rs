@@ -69,13 +69,25 @@ fn parse(text: &str) -> anyhow::Result<Stored> {
     Ok(stored)
 }
 
-/// The conditions of `conditions` that `stored` holds every seed of, with the right number of steps.
+/// The conditions of `conditions` whose runs `stored` can give: a baseline's whose first seed (the one the check
+/// flies again) it holds with the right number of steps. Its other seeds come from `stored` where it holds them
+/// and are flown where it does not ([`missing_seeds`]), so that a suite given more seeds of a baseline flies
+/// only those.
 pub fn reusable<'a>(conditions: &'a [Condition], stored: &Stored) -> Vec<&'a Condition> {
     conditions
         .iter()
         .filter(|c| REUSABLE.contains(&c.policy))
-        .filter(|c| c.seeds.iter().all(|&s| stored.get(&(c.id(), s)).is_some_and(|j| j.len() as u64 == c.steps)))
+        .filter(|c| c.seeds.first().is_some_and(|&s| holds(stored, c, s)))
         .collect()
+}
+
+/// The seeds of `condition` that `stored` does not hold with the condition's number of steps.
+pub fn missing_seeds(condition: &Condition, stored: &Stored) -> Vec<u64> {
+    condition.seeds.iter().copied().filter(|&s| !holds(stored, condition, s)).collect()
+}
+
+fn holds(stored: &Stored, condition: &Condition, seed: u64) -> bool {
+    stored.get(&(condition.id(), seed)).is_some_and(|j| j.len() as u64 == condition.steps)
 }
 
 /// The check: `fresh`, each a reusable condition's first seed flown again, must equal the stored J(k) bit for
@@ -110,6 +122,7 @@ pub fn runs_of(condition: &Condition, stored: &Stored) -> ConditionRuns {
     let runs = condition
         .seeds
         .iter()
+        .filter(|&&seed| holds(stored, condition, seed))
         .filter_map(|&seed| stored.get(&(condition.id(), seed)).map(|j| RunSummary::from_j(seed, j.clone())))
         .collect();
     ConditionRuns { condition: condition.clone(), runs }
@@ -152,7 +165,7 @@ mod tests {
     }
 
     #[test]
-    fn only_baselines_with_every_seed_and_step_are_reused() {
+    fn baselines_are_reused_from_their_first_seed_and_the_seeds_the_file_lacks_are_named() {
         let mut stored = Stored::new();
         for s in 0..3 {
             stored.insert(("stay-a1-n4".to_owned(), s), vec![1.0; 5]);
@@ -165,8 +178,14 @@ mod tests {
         ];
         let ids: Vec<String> = reusable(&conditions, &stored).iter().map(|c| c.id()).collect();
         assert_eq!(ids, ["stay-a1-n4"]);
-        assert!(reusable(&[condition(Policy::Stay, vec![0, 1, 2, 3], 5)], &stored).is_empty(), "a seed is missing");
+        let more = condition(Policy::Stay, vec![0, 1, 2, 3, 4], 5);
+        assert_eq!(reusable(std::slice::from_ref(&more), &stored).len(), 1, "more seeds than the file holds");
+        assert_eq!(missing_seeds(&more, &stored), [3, 4]);
+        assert_eq!(runs_of(&more, &stored).runs.iter().map(|r| r.seed).collect::<Vec<_>>(), [0, 1, 2]);
+        assert!(reusable(&[condition(Policy::Stay, vec![3, 0], 5)], &stored).is_empty(), "the first seed is missing");
         assert!(reusable(&[condition(Policy::Stay, vec![0], 6)], &stored).is_empty(), "the steps differ");
+        stored.insert(("stay-a1-n4".to_owned(), 3), vec![1.0; 4]);
+        assert_eq!(missing_seeds(&more, &stored), [3, 4], "a stored run of other steps is flown again");
     }
 
     #[test]

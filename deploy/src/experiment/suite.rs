@@ -20,8 +20,8 @@ use std::sync::mpsc;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Suite {
     /// The paper's evaluation: areas #1–#3 with 4 UAVs over 200 steps, 40 seeds for ConvCAO, stay, random
-    /// walk and ConvCAO in the paper's form; semi-exhaustive on 10 seeds of area #1 and 5 of areas #2 and #3; 2, 3, 5 and 6 UAVs over area #1
-    /// on 20 seeds.
+    /// walk and ConvCAO in the paper's form; semi-exhaustive on 10 seeds of each area; 2, 3, 5 and 6 UAVs over
+    /// area #1 on 20 seeds.
     Paper,
     /// Every figure and the report in a few minutes: the same conditions on 2 seeds and 40 steps
     /// (semi-exhaustive on one seed of area #1).
@@ -31,7 +31,7 @@ pub enum Suite {
 impl Suite {
     pub fn conditions(self) -> Vec<Condition> {
         let (steps, seeds, semi, sizes) = match self {
-            Suite::Paper => (200, 40, [10, 5, 5], 20),
+            Suite::Paper => (200, 40, [10, 10, 10], 20),
             Suite::Quick => (40, 2, [1, 0, 0], 2),
         };
         let mut out = Vec::new();

@@ -116,7 +116,8 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
         record_reused(&args.out, path, &reused)?;
     }
     let mut flown_runs = report::load(&args.out, &flown)?.into_iter();
-    let mut topped_up_runs = report::load(&args.out, &topped_up)?.into_iter();
+    let mut topped_up_runs: std::collections::BTreeMap<String, ConditionRuns> =
+        report::load(&args.out, &topped_up)?.into_iter().map(|r| (r.condition.id(), r)).collect();
     let all: Vec<ConditionRuns> = conditions
         .iter()
         .map(|c| {
@@ -124,8 +125,8 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
                 return flown_runs.next();
             }
             let mut runs = reuse::runs_of(c, &stored);
-            if topped_up.iter().any(|t| t.id() == c.id()) {
-                runs.runs.extend(topped_up_runs.next()?.runs);
+            if let Some(flown_here) = topped_up_runs.remove(&c.id()) {
+                runs.runs.extend(flown_here.runs);
                 runs.runs.sort_by_key(|r| r.seed);
             }
             Some(runs)

@@ -122,8 +122,10 @@ pub fn runs_of(condition: &Condition, stored: &Stored) -> ConditionRuns {
     let runs = condition
         .seeds
         .iter()
-        .filter(|&&seed| holds(stored, condition, seed))
-        .filter_map(|&seed| stored.get(&(condition.id(), seed)).map(|j| RunSummary::from_j(seed, j.clone())))
+        .filter_map(|&seed| {
+            let j = stored.get(&(condition.id(), seed)).filter(|j| j.len() as u64 == condition.steps)?;
+            Some(RunSummary::from_j(seed, j.clone()))
+        })
         .collect();
     ConditionRuns { condition: condition.clone(), runs }
 }

@@ -191,11 +191,8 @@ fn plan_reuse(path: &Path, conditions: &[Condition]) -> anyhow::Result<(reuse::S
     if reused.is_empty() {
         bail!("--reuse {}: it holds the first seed of none of these conditions' baselines", path.display());
     }
-    eprintln!(
-        "reusing {} conditions from {} once each one's first seed, flown again, gives the same J",
-        reused.len(),
-        path.display()
-    );
+    let (n, plural) = (reused.len(), if reused.len() == 1 { "condition" } else { "conditions" });
+    eprintln!("reusing {n} {plural} from {} once each one's first seed, flown again, gives the same J", path.display());
     Ok((stored, reused))
 }
 

@@ -57,6 +57,8 @@ impl ScaleRow {
 pub struct ScalePlan {
     pub sizes: Vec<u32>,
     pub steps: u64,
+    /// Each size flies at least this many UAV-steps: small swarms get more steps ([`ScalePlan::steps_for`]).
+    pub min_uav_steps: u64,
     /// Areas by size: area #1 below `large_from` UAVs, #3 from there (room for many).
     pub large_from: u32,
     pub seed: u64,
@@ -68,6 +70,14 @@ pub struct ScalePlan {
     pub no_shared_memory: bool,
     /// After the sizes, one run that grows mid-run: `(start, more, at_step)` UAVs over area #3.
     pub grow: Option<(u32, u32, u64)>,
+}
+
+impl ScalePlan {
+    /// Steps for a swarm of `n`: at least `steps`, and at least `min_uav_steps` / n. Forty steps of 4 UAVs last
+    /// under 2 s, and their rate moved by ±0.07 of the ideal from run to run; 150 steps gave the same to 0.01.
+    pub fn steps_for(&self, n: u32) -> u64 {
+        self.steps.max(self.min_uav_steps.div_ceil(u64::from(n.max(1))))
+    }
 }
 
 /// Runs every size in turn; a failed size stops the benchmark with its log named.
@@ -93,10 +103,12 @@ pub fn bench(plan: &ScalePlan) -> anyhow::Result<Vec<ScaleRow>> {
             bail!("{} exists: choose a new --out", dir.display());
         }
         let growing = grow.map_or(String::new(), |(more, at)| format!(", {more} more from step {at}"));
-        eprintln!("bench-scale: {n} UAVs over area #{area}{growing}, {} steps…", plan.steps);
+        // The growth run keeps --steps: its step of growth is given against them.
+        let steps = if grow.is_some() { plan.steps } else { plan.steps_for(n) };
+        eprintln!("bench-scale: {n} UAVs over area #{area}{growing}, {steps} steps…");
         let mut cmd = Command::new(&plan.swarm);
         cmd.args(["run", "--quiet", "--uavs", &n.to_string(), "--area", &area.to_string()])
-            .args(["--steps", &plan.steps.to_string(), "--seed", &plan.seed.to_string()])
+            .args(["--steps", &steps.to_string(), "--seed", &plan.seed.to_string()])
             .arg("--out")
             .arg(&dir);
         if plan.insecure {
@@ -172,6 +184,10 @@ pub struct ScaleArgs {
     /// Steps per size (the first few include start-up and are not in steps/s)
     #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u64).range(5..=100_000))]
     pub steps: u64,
+    /// … and at least this many UAV-steps per size, so that a small swarm runs long enough for a steady rate
+    /// (640: 160 steps of 4 UAVs, 40 of 16); 0 for exactly --steps everywhere
+    #[arg(long, default_value_t = 640, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
+    pub min_uav_steps: u64,
     /// From this many UAVs on, fly area #3 (the largest); below, area #1
     #[arg(long, default_value_t = 8)]
     pub large_from: u32,
@@ -217,6 +233,7 @@ pub fn command(args: ScaleArgs) -> anyhow::Result<()> {
     let plan = ScalePlan {
         sizes: args.sizes,
         steps: args.steps,
+        min_uav_steps: args.min_uav_steps,
         large_from: args.large_from,
         seed: args.seed,
         out: args.out.clone(),
@@ -243,6 +260,26 @@ pub fn command(args: ScaleArgs) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn small_swarms_fly_more_steps_and_large_ones_the_steps_given() {
+        let plan = |steps, min_uav_steps| ScalePlan {
+            sizes: vec![],
+            steps,
+            min_uav_steps,
+            large_from: 8,
+            seed: 0,
+            out: PathBuf::new(),
+            swarm: PathBuf::new(),
+            insecure: false,
+            no_shared_memory: false,
+            grow: None,
+        };
+        let steps = |p: &ScalePlan| [1, 2, 3, 4, 16, 64].map(|n| p.steps_for(n));
+        assert_eq!(steps(&plan(40, 640)), [640, 320, 214, 160, 40, 40]);
+        assert_eq!(steps(&plan(40, 0)), [40; 6], "0: --steps everywhere");
+        assert_eq!(steps(&plan(100, 640)), [640, 320, 214, 160, 100, 100]);
+    }
 
     #[test]
     fn the_growth_option_is_parsed_or_refused_with_its_form() {

@@ -108,11 +108,14 @@ axis meets the ground) / 25 m | 61.66 / 60.89 | 62.34 | 16 / 32, 15 / 32 |\n\
 61.52 / 59.49 | 62.34 | 12 / 32, 9 / 32 |\n\
 | the fit on prewhitened samples, for noise that persists from step to step (least squares for AR(1) noise: \
 J_i(ℓ) − a·J_i(ℓ−1) on φ(x_i(ℓ)) − a·φ(x_i(ℓ−1))): a = 0.3 / 0.6 / 0.85 | 63.32 / 62.32 / 61.35 | 62.34 | \
-15 / 32, 14 / 32, 16 / 32 |\n\n\
+15 / 32, 14 / 32, 16 / 32 |\n\
+| the mean of the 5 candidates the fit rates highest instead of the best one (the argmax of a noisy fit picks \
+its noise) | 59.45 | 62.34 | 12 / 32 |\n\n\
 Thirty-two seeds resolve about ±2 % of the mean; nothing since the GCV ridge moved it by more than that in the \
 right direction. The one-step delay costs 4 % where what its filter removes was worth under 1 %: the freshest \
 sample, at the pose the candidates are drawn around, is what the choice leans on, and a bias towards the last \
-direction (persistence) costs as much as it weighs.\n\n\
+direction (persistence) costs as much as it weighs. Averaging the best candidates took the mean flight per step \
+from 2.6 to 1.9 m.\n\n\
 Why area #3 stops short, measured on the same seeds. **The traffic's motion, not the search.** With `[sim] \
 frozen_traffic = true` (every vehicle and person stays where it stood at step 0: the same objects, none moving), \
 ConvCAO ends at 71.85 instead of 62.34 (27 of 32 seeds higher), 1.89 × staying put instead of 1.68 (medians of \

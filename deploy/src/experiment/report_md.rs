@@ -110,7 +110,9 @@ axis meets the ground) / 25 m | 61.66 / 60.89 | 62.34 | 16 / 32, 15 / 32 |\n\
 J_i(ℓ) − a·J_i(ℓ−1) on φ(x_i(ℓ)) − a·φ(x_i(ℓ−1))): a = 0.3 / 0.6 / 0.85 | 63.32 / 62.32 / 61.35 | 62.34 | \
 15 / 32, 14 / 32, 16 / 32 |\n\
 | the mean of the 5 candidates the fit rates highest instead of the best one (the argmax of a noisy fit picks \
-its noise) | 59.45 | 62.34 | 12 / 32 |\n\n\
+its noise) | 59.45 | 62.34 | 12 / 32 |\n\
+| the basis's degree chosen with λ at every decision by the same GCV (linear, quadratic or cubic, the least \
+score) | 60.73 | 62.34 | 12 / 32 |\n\n\
 Thirty-two seeds resolve about ±2 % of the mean; nothing since the GCV ridge moved it by more than that in the \
 right direction. The one-step delay costs 4 % where what its filter removes was worth under 1 %: the freshest \
 sample, at the pose the candidates are drawn around, is what the choice leans on, and a bias towards the last \

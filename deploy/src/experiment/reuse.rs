@@ -87,7 +87,12 @@ pub fn missing_seeds(condition: &Condition, stored: &Stored) -> Vec<u64> {
 }
 
 fn holds(stored: &Stored, condition: &Condition, seed: u64) -> bool {
-    stored.get(&(condition.id(), seed)).is_some_and(|j| j.len() as u64 == condition.steps)
+    held(stored, condition, seed).is_some()
+}
+
+/// The stored J(k) of `condition` for `seed`, when it is a whole run of the condition's steps.
+fn held<'a>(stored: &'a Stored, condition: &Condition, seed: u64) -> Option<&'a Vec<f64>> {
+    stored.get(&(condition.id(), seed)).filter(|j| j.len() as u64 == condition.steps)
 }
 
 /// The check: `fresh`, each a reusable condition's first seed flown again, must equal the stored J(k) bit for
@@ -122,10 +127,7 @@ pub fn runs_of(condition: &Condition, stored: &Stored) -> ConditionRuns {
     let runs = condition
         .seeds
         .iter()
-        .filter_map(|&seed| {
-            let j = stored.get(&(condition.id(), seed)).filter(|j| j.len() as u64 == condition.steps)?;
-            Some(RunSummary::from_j(seed, j.clone()))
-        })
+        .filter_map(|&seed| held(stored, condition, seed).map(|j| RunSummary::from_j(seed, j.clone())))
         .collect();
     ConditionRuns { condition: condition.clone(), runs }
 }

@@ -91,12 +91,25 @@ impl Constraints<'_> {
 /// What the UAV has learnt of the obstacles: for each 0.5 m ground cell, the highest surface point its depth
 /// images have shown there. A cell is taken as solid from the ground up to that height (buildings, trees),
 /// which is what matters to a UAV flying at a fixed altitude.
+///
+/// Cells are kept in tiles of 8 × 8: a clearance check of 3 m spans 15 × 15 cells but at most 3 × 3 tiles,
+/// and the ground near a UAV is mostly empty, so 40 candidates a step cost a few hundred lookups, not 9 000
+/// (the check was half of a decision's time).
 #[derive(Debug, Clone, Default)]
 pub struct ObstacleMap {
-    columns: HashMap<(i32, i32), f32>,
+    tiles: HashMap<(i32, i32), Tile>,
+    cells: usize,
+}
+
+/// 8 × 8 cells: which are known, and their tops.
+#[derive(Debug, Clone)]
+struct Tile {
+    known: u64,
+    top: [f32; TILE_CELLS * TILE_CELLS],
 }
 
 const CELL_M: f64 = 0.5;
+const TILE_CELLS: usize = 8;
 /// Bound on remembered cells (≈ 1 km² at 0.5 m), so a long run cannot grow the map without limit.
 pub const MAX_CELLS: usize = 4_000_000;
 
@@ -107,11 +120,11 @@ impl ObstacleMap {
 
     /// Number of remembered cells.
     pub fn len(&self) -> usize {
-        self.columns.len()
+        self.cells
     }
 
     pub fn is_empty(&self) -> bool {
-        self.columns.is_empty()
+        self.cells == 0
     }
 
     /// Remembers surface points (world frame). Points that are not finite are ignored; once full, only
@@ -121,37 +134,48 @@ impl ObstacleMap {
             if !p.is_finite() || p.x.abs() > 1e6 || p.y.abs() > 1e6 {
                 continue;
             }
-            let key = cell(p.x, p.y);
-            let full = self.columns.len() >= MAX_CELLS;
-            match self.columns.get_mut(&key) {
-                Some(h) => *h = h.max(p.z as f32),
-                None if !full => {
-                    self.columns.insert(key, p.z as f32);
-                }
-                None => {}
+            let (tile, bit) = tile_of(cell(p.x, p.y));
+            let full = self.cells >= MAX_CELLS;
+            let known = self.tiles.get(&tile).is_some_and(|t| t.known & (1 << bit) != 0);
+            if known {
+                let t = self.tiles.get_mut(&tile).expect("known cell");
+                t.top[bit] = t.top[bit].max(p.z as f32);
+            } else if !full {
+                let t = self.tiles.entry(tile).or_insert(Tile { known: 0, top: [0.0; TILE_CELLS * TILE_CELLS] });
+                t.known |= 1 << bit;
+                t.top[bit] = p.z as f32;
+                self.cells += 1;
             }
         }
     }
 
     /// True when some remembered solid lies closer than `radius` to `p`.
     pub fn within(&self, p: &Point3, radius: f64) -> bool {
-        if self.columns.is_empty() {
+        if self.cells == 0 {
             return false;
         }
         let reach = (radius / CELL_M).ceil() as i32 + 1;
         let (cx, cy) = cell(p.x, p.y);
-        for dx in -reach..=reach {
-            for dy in -reach..=reach {
-                let Some(&top) = self.columns.get(&(cx + dx, cy + dy)) else {
-                    continue;
-                };
-                // Nearest point of the cell's footprint, then of its column [0, top].
-                let (x0, y0) = ((cx + dx) as f64 * CELL_M, (cy + dy) as f64 * CELL_M);
-                let hx = (p.x.clamp(x0, x0 + CELL_M) - p.x).abs();
-                let hy = (p.y.clamp(y0, y0 + CELL_M) - p.y).abs();
-                let vz = (p.z - top as f64).max(0.0);
-                if hx * hx + hy * hy + vz * vz < radius * radius {
-                    return true;
+        let n = TILE_CELLS as i32;
+        let (x_lo, x_hi, y_lo, y_hi) = (cx - reach, cx + reach, cy - reach, cy + reach);
+        for tx in x_lo.div_euclid(n)..=x_hi.div_euclid(n) {
+            for ty in y_lo.div_euclid(n)..=y_hi.div_euclid(n) {
+                let Some(tile) = self.tiles.get(&(tx, ty)) else { continue };
+                for x in x_lo.max(tx * n)..=x_hi.min(tx * n + n - 1) {
+                    for y in y_lo.max(ty * n)..=y_hi.min(ty * n + n - 1) {
+                        let bit = ((x - tx * n) * n + (y - ty * n)) as usize;
+                        if tile.known & (1 << bit) == 0 {
+                            continue;
+                        }
+                        // Nearest point of the cell's footprint, then of its column [0, top].
+                        let (x0, y0) = (x as f64 * CELL_M, y as f64 * CELL_M);
+                        let hx = (p.x.clamp(x0, x0 + CELL_M) - p.x).abs();
+                        let hy = (p.y.clamp(y0, y0 + CELL_M) - p.y).abs();
+                        let vz = (p.z - tile.top[bit] as f64).max(0.0);
+                        if hx * hx + hy * hy + vz * vz < radius * radius {
+                            return true;
+                        }
+                    }
                 }
             }
         }
@@ -161,6 +185,12 @@ impl ObstacleMap {
 
 fn cell(x: f64, y: f64) -> (i32, i32) {
     ((x / CELL_M).floor() as i32, (y / CELL_M).floor() as i32)
+}
+
+/// The tile of a cell, and the cell's bit in it.
+fn tile_of((x, y): (i32, i32)) -> ((i32, i32), usize) {
+    let n = TILE_CELLS as i32;
+    ((x.div_euclid(n), y.div_euclid(n)), (x.rem_euclid(n) * n + y.rem_euclid(n)) as usize)
 }
 
 #[cfg(test)]
@@ -214,6 +244,42 @@ mod tests {
         let from = MonitorPose::new(20.0, 2.5, 0.0);
         assert_eq!(c.check(&from, &MonitorPose::new(20.0, 1.5, 0.0), 3.5, 0.2), Ok(()));
         assert_eq!(c.check(&from, &MonitorPose::new(20.0, 0.5, 0.0), 3.5, 0.2), Err(Violation::OutsideArea));
+    }
+
+    /// The check by tiles against one over every cell of the reach, as the map was kept before.
+    #[test]
+    fn the_tiled_check_gives_the_per_cell_answer() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let points: Vec<Point3> = (0..3000)
+            .map(|_| Point3::new(rng.random_range(-30.0..30.0), rng.random_range(-30.0..30.0), rng.random_range(0.0..20.0)))
+            .collect();
+        let mut m = ObstacleMap::new();
+        m.insert(points.iter().copied());
+        let mut tops: HashMap<(i32, i32), f32> = HashMap::new();
+        for p in &points {
+            let t = tops.entry(cell(p.x, p.y)).or_insert(f32::MIN);
+            *t = t.max(p.z as f32);
+        }
+        assert_eq!(m.len(), tops.len());
+        let brute = |p: &Point3, radius: f64| {
+            tops.iter().any(|(&(x, y), &top)| {
+                let (x0, y0) = (x as f64 * CELL_M, y as f64 * CELL_M);
+                let hx = (p.x.clamp(x0, x0 + CELL_M) - p.x).abs();
+                let hy = (p.y.clamp(y0, y0 + CELL_M) - p.y).abs();
+                let vz = (p.z - top as f64).max(0.0);
+                hx * hx + hy * hy + vz * vz < radius * radius
+            })
+        };
+        let (mut near, mut far) = (0, 0);
+        for _ in 0..4000 {
+            let q = Point3::new(rng.random_range(-36.0..36.0), rng.random_range(-36.0..36.0), 14.0 + rng.random_range(0.0..8.0));
+            let radius = rng.random_range(0.3..4.0);
+            let expected = brute(&q, radius);
+            assert_eq!(m.within(&q, radius), expected, "{q:?} within {radius}");
+            if expected { near += 1 } else { far += 1 }
+        }
+        assert!(near > 200 && far > 200, "both answers exercised: {near} near, {far} far");
     }
 
     #[test]

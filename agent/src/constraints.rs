@@ -252,7 +252,9 @@ mod tests {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let points: Vec<Point3> = (0..3000)
-            .map(|_| Point3::new(rng.random_range(-30.0..30.0), rng.random_range(-30.0..30.0), rng.random_range(0.0..20.0)))
+            .map(|_| {
+                Point3::new(rng.random_range(-30.0..30.0), rng.random_range(-30.0..30.0), rng.random_range(0.0..20.0))
+            })
             .collect();
         let mut m = ObstacleMap::new();
         m.insert(points.iter().copied());
@@ -273,7 +275,11 @@ mod tests {
         };
         let (mut near, mut far) = (0, 0);
         for _ in 0..4000 {
-            let q = Point3::new(rng.random_range(-36.0..36.0), rng.random_range(-36.0..36.0), 14.0 + rng.random_range(0.0..8.0));
+            let q = Point3::new(
+                rng.random_range(-36.0..36.0),
+                rng.random_range(-36.0..36.0),
+                14.0 + rng.random_range(0.0..8.0),
+            );
             let radius = rng.random_range(0.3..4.0);
             let expected = brute(&q, radius);
             assert_eq!(m.within(&q, radius), expected, "{q:?} within {radius}");

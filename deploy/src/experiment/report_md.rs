@@ -112,12 +112,20 @@ J_i(ℓ) − a·J_i(ℓ−1) on φ(x_i(ℓ)) − a·φ(x_i(ℓ−1))): a = 0.3 /
 | the mean of the 5 candidates the fit rates highest instead of the best one (the argmax of a noisy fit picks \
 its noise) | 59.45 | 62.34 | 12 / 32 |\n\
 | the basis's degree chosen with λ at every decision by the same GCV (linear, quadratic or cubic, the least \
-score) | 60.73 | 62.34 | 12 / 32 |\n\n\
+score) | 60.73 | 62.34 | 12 / 32 |\n\
+| the counterfactual \"had UAV i stayed where it was, at time k\": Δ_i = J(k) − J_cf,i(k), the score with i's \
+detections replaced by those of step k that x_i(k−1) frames too and those of step k−1 that x_i(k) no longer frames, so that traffic \
+moving where the two views overlap cancels out of Δ_i (the camera's frustum, no occlusion); the same with objects \
+seen from both poses at their old confidence | 50.54 / 51.31 | 62.34 | |\n\
+| J_i(k) = (1 − β)·m_i(k) + β·(J_i(k−1) + Δ_i(k)) with the Δ_i of the row above, a filter between the marginal \
+contribution (β = 0, the default) and the sum of those Δ_i (β = 1): β = 0.5 / 0.8 | 60.70 / 59.79 | 62.34 | |\n\n\
 Thirty-two seeds resolve about ±2 % of the mean; nothing since the GCV ridge moved it by more than that in the \
 right direction. The one-step delay costs 4 % where what its filter removes was worth under 1 %: the freshest \
 sample, at the pose the candidates are drawn around, is what the choice leans on, and a bias towards the last \
 direction (persistence) costs as much as it weighs. Averaging the best candidates took the mean flight per step \
-from 2.6 to 1.9 m.\n\n\
+from 2.6 to 1.9 m. The view-swapped Δ_i, summed, drifts: what it misses (objects the old pose could not see behind \
+a house, confidence that changed with the viewpoint, stale detections where the view was lost) accumulates in J_i \
+with every stride, where the marginal contribution is measured afresh at every step.\n\n\
 Why area #3 stops short, measured on the same seeds. **The traffic's motion, not the search.** With `[sim] \
 frozen_traffic = true` (every vehicle and person stays where it stood at step 0: the same objects, none moving), \
 ConvCAO ends at 71.85 instead of 62.34 (27 of 32 seeds higher), 1.89 × staying put instead of 1.68 (medians of \
@@ -136,6 +144,41 @@ window of T samples averages it down less than T suggests, and prewhitening the 
 did not help either.\n\n\
 `[algorithm] preset = \"paper\"` selects the paper's method \
 (Algorithms 1 and 2) in one line.";
+
+/// What the climb rewards, from the runs: the semi-exhaustive search's own climb beside ConvCAO's, per area
+/// (4 UAVs), with the first 10 steps' mean J of each. `None` without a semi-exhaustive run.
+fn climb_note(all: &[ConditionRuns]) -> Option<String> {
+    let of = |policy: Policy, area: u8| {
+        all.iter().find(|c| c.condition.policy == policy && c.condition.area == area && c.condition.uavs == 4)
+    };
+    // The first 10 steps' mean J as a share of the final J, both averaged over the runs.
+    let start = |c: &ConditionRuns| {
+        let n = c.runs.len().max(1) as f64;
+        let first = c.runs.iter().map(|r| r.first_j).sum::<f64>() / n;
+        100.0 * first / c.final_j().0
+    };
+    let mut rows = Vec::new();
+    for area in 1..=3u8 {
+        if let (Some(convcao), Some(semi)) = (of(Policy::Convcao, area), of(Policy::SemiExhaustive, area)) {
+            rows.push(format!(
+                "#{area}: {:.2} against ConvCAO's {:.2} (its first 10 steps at {:.0} % of its final J, ConvCAO's at \
+                 {:.0} %)",
+                semi.climb_ratio(),
+                convcao.climb_ratio(),
+                start(semi),
+                start(convcao)
+            ));
+        }
+    }
+    (!rows.is_empty()).then(|| {
+        format!(
+            "The climb rewards a slow start as much as a high end. The semi-exhaustive search, which ends above \
+             ConvCAO on every area, climbs less: {}. The more a method gains within its first ten steps, the lower \
+             its climb, however high it ends.",
+            rows.join("; ")
+        )
+    })
+}
 
 fn opt(v: Option<f64>) -> String {
     v.map_or("—".into(), |v| format!("{v:.2}"))
@@ -189,6 +232,9 @@ pub fn render(all: &[ConditionRuns], reuse_note: Option<&str>) -> String {
         );
     }
     let _ = writeln!(s, "\nRatios are medians of per-seed ratios; baselines' columns are their mean final J.\n");
+    if let Some(note) = climb_note(all) {
+        let _ = writeln!(s, "{note}\n");
+    }
     let _ = writeln!(s, "{PAPER}\n");
     let _ = writeln!(s, "{CHANGES}\n");
     let _ = writeln!(s, "## Every condition\n");
@@ -225,4 +271,30 @@ pub fn render(all: &[ConditionRuns], reuse_note: Option<&str>) -> String {
     );
 
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::Condition;
+    use crate::experiment::report::RunSummary;
+
+    /// J rising linearly from `start` to `end` over 200 steps.
+    fn ramp(policy: Policy, start: f64, end: f64) -> ConditionRuns {
+        let j: Vec<f64> = (0..200).map(|k| start + (end - start) * k as f64 / 199.0).collect();
+        let condition = Condition { policy, area: 2, uavs: 4, steps: 200, seeds: vec![0] };
+        ConditionRuns { condition, runs: vec![RunSummary::from_j(0, j)] }
+    }
+
+    #[test]
+    fn the_climb_note_sets_the_yardstick_s_climb_beside_convcao_s() {
+        let convcao = ramp(Policy::Convcao, 50.0, 100.0);
+        let semi = ramp(Policy::SemiExhaustive, 90.0, 110.0);
+        assert_eq!(climb_note(std::slice::from_ref(&convcao)), None, "no semi-exhaustive run, nothing to compare");
+        let note = climb_note(&[convcao.clone(), semi.clone()]).expect("a note");
+        let climb = |c: &ConditionRuns| format!("{:.2}", c.climb_ratio());
+        assert!(note.contains(&format!("#2: {} against ConvCAO's {}", climb(&semi), climb(&convcao))), "{note}");
+        // The first 10 steps' mean over the last 50's: 90.45 / 107.54 and 51.13 / 93.84.
+        assert!(note.contains("at 84 % of its final J, ConvCAO's at 54 %"), "{note}");
+    }
 }

@@ -118,7 +118,9 @@ detections replaced by those of step k that x_i(k−1) frames too and those of s
 moving where the two views overlap cancels out of Δ_i (the camera's frustum, no occlusion); the same with objects \
 seen from both poses at their old confidence | 50.54 / 51.31 | 62.34 | |\n\
 | J_i(k) = (1 − β)·m_i(k) + β·(J_i(k−1) + Δ_i(k)) with the Δ_i of the row above, a filter between the marginal \
-contribution (β = 0, the default) and the sum of those Δ_i (β = 1): β = 0.5 / 0.8 | 60.70 / 59.79 | 62.34 | |\n\n\
+contribution (β = 0, the default) and the sum of those Δ_i (β = 1): β = 0.5 / 0.8 | 60.70 / 59.79 | 62.34 | |\n\
+| yaw's scale in φ halved / doubled against the window's spread of headings (the ridge then weighs turning less \
+/ more than moving) | 61.76 / 61.78 | 62.34 | |\n\n\
 Thirty-two seeds resolve about ±2 % of the mean; nothing since the GCV ridge moved it by more than that in the \
 right direction. The one-step delay costs 4 % where what its filter removes was worth under 1 %: the freshest \
 sample, at the pose the candidates are drawn around, is what the choice leans on, and a bias towards the last \

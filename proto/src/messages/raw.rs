@@ -29,12 +29,36 @@ pub mod f32s {
         s.serialize_bytes(&bytes)
     }
 
+    /// Straight from the payload's bytes to the f32s: one pass, no intermediate copy of the bytes.
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f32>, D::Error> {
-        let bytes = d.deserialize_byte_buf(ByteBuf)?;
-        if bytes.len() % 4 != 0 {
-            return Err(de::Error::invalid_length(bytes.len(), &"a multiple of 4 bytes of f32s"));
+        d.deserialize_bytes(F32s)
+    }
+
+    struct F32s;
+
+    impl<'de> Visitor<'de> for F32s {
+        type Value = Vec<f32>;
+
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("a multiple of 4 bytes of little-endian f32s")
         }
-        Ok(bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+
+        fn visit_bytes<E: de::Error>(self, v: &[u8]) -> Result<Vec<f32>, E> {
+            if !v.len().is_multiple_of(4) {
+                return Err(E::invalid_length(v.len(), &self));
+            }
+            Ok(v.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+        }
+
+        fn visit_byte_buf<E: de::Error>(self, v: Vec<u8>) -> Result<Vec<f32>, E> {
+            self.visit_bytes(&v)
+        }
+
+        /// Self-describing formats (JSON) hand bytes over as a sequence.
+        fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<Vec<f32>, A::Error> {
+            let bytes = ByteBuf.visit_seq(seq)?;
+            self.visit_bytes(&bytes)
+        }
     }
 }
 
@@ -62,5 +86,37 @@ impl<'de> Visitor<'de> for ByteBuf {
             out.push(b);
         }
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use serde::{Deserialize, Serialize};
+
+    #[derive(Debug, PartialEq, Serialize, Deserialize)]
+    struct Depth(#[serde(with = "super::f32s")] Vec<f32>);
+
+    const CONFIG: bincode::config::Configuration = bincode::config::standard();
+
+    #[test]
+    fn depths_come_back_bit_for_bit_through_bincode_and_json() {
+        let depth = Depth(vec![0.0, -1.5, 3.25e-7, f32::MAX, 1e30, 7.0]);
+        let bytes = bincode::serde::encode_to_vec(&depth, CONFIG).unwrap();
+        assert_eq!(bytes.len(), 1 + 4 * 6, "a length and the f32s, nothing per element");
+        let (back, read): (Depth, usize) = bincode::serde::borrow_decode_from_slice(&bytes, CONFIG).unwrap();
+        assert_eq!((back, read), (depth, bytes.len()));
+        let owned: (Depth, usize) = bincode::serde::decode_from_slice(&bytes, CONFIG).unwrap();
+        assert_eq!(owned.0.0, vec![0.0, -1.5, 3.25e-7, f32::MAX, 1e30, 7.0]);
+        let json = serde_json::to_string(&Depth(vec![1.0, 2.5])).unwrap();
+        assert_eq!(serde_json::from_str::<Depth>(&json).unwrap(), Depth(vec![1.0, 2.5]));
+    }
+
+    #[test]
+    fn a_length_that_is_not_whole_f32s_is_refused() {
+        // A byte string of 5 bytes: one f32 and a stray byte.
+        let bytes = [5u8, 0, 0, 128, 63, 9];
+        let e = bincode::serde::borrow_decode_from_slice::<Depth, _>(&bytes, CONFIG).unwrap_err();
+        assert!(e.to_string().contains("multiple of 4"), "{e}");
+        assert!(serde_json::from_str::<Depth>("[0,0,128,63,9]").is_err());
     }
 }

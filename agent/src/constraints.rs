@@ -94,7 +94,7 @@ impl Constraints<'_> {
 ///
 /// Cells are kept in tiles of 8 × 8: a clearance check of 3 m spans 15 × 15 cells but at most 3 × 3 tiles,
 /// and the ground near a UAV is mostly empty, so 40 candidates a step cost a few hundred lookups, not 9 000
-/// (the check was half of a decision's time).
+/// (the check was most of a decision's time).
 #[derive(Debug, Clone, Default)]
 pub struct ObstacleMap {
     tiles: HashMap<(i32, i32), Tile>,
@@ -112,6 +112,8 @@ const CELL_M: f64 = 0.5;
 const TILE_CELLS: usize = 8;
 /// Bound on remembered cells (≈ 1 km² at 0.5 m), so a long run cannot grow the map without limit.
 pub const MAX_CELLS: usize = 4_000_000;
+/// The same ground in tiles; bounding the tiles bounds the memory (about 17 MB) however scattered the cells.
+const MAX_TILES: usize = MAX_CELLS / (TILE_CELLS * TILE_CELLS);
 
 impl ObstacleMap {
     pub fn new() -> Self {
@@ -127,15 +129,15 @@ impl ObstacleMap {
         self.cells == 0
     }
 
-    /// Remembers surface points (world frame). Points that are not finite are ignored; once full, only
-    /// raises the height of known cells.
+    /// Remembers surface points (world frame). Points that are not finite are ignored; once the map holds
+    /// [`MAX_CELLS`] cells' worth of tiles, only the tiles it has take new cells.
     pub fn insert(&mut self, points: impl IntoIterator<Item = Point3>) {
         for p in points {
             if !p.is_finite() || p.x.abs() > 1e6 || p.y.abs() > 1e6 {
                 continue;
             }
             let (tile, bit) = tile_of(cell(p.x, p.y));
-            let full = self.cells >= MAX_CELLS;
+            let full = self.tiles.len() >= MAX_TILES && !self.tiles.contains_key(&tile);
             let known = self.tiles.get(&tile).is_some_and(|t| t.known & (1 << bit) != 0);
             if known {
                 let t = self.tiles.get_mut(&tile).expect("known cell");
@@ -286,6 +288,22 @@ mod tests {
             if expected { near += 1 } else { far += 1 }
         }
         assert!(near > 200 && far > 200, "both answers exercised: {near} near, {far} far");
+    }
+
+    #[test]
+    fn the_map_stops_taking_new_ground_once_full() {
+        // One point per tile, 4 m apart: MAX_TILES of them fill the map.
+        let side = (MAX_TILES as f64).sqrt().ceil() as usize;
+        let mut m = ObstacleMap::new();
+        m.insert((0..MAX_TILES).map(|i| Point3::new((i % side) as f64 * 4.0, (i / side) as f64 * 4.0, 14.0)));
+        assert_eq!(m.len(), MAX_TILES);
+        let beyond = Point3::new(-100.0, -100.0, 14.0);
+        m.insert([beyond]);
+        assert!(!m.within(&beyond, 0.4), "no new tile once full");
+        // A known tile still takes cells, and a known cell still rises.
+        m.insert([Point3::new(1.0, 1.0, 15.0), Point3::new(0.2, 0.2, 16.0)]);
+        assert_eq!(m.len(), MAX_TILES + 1);
+        assert!(m.within(&Point3::new(0.2, 0.2, 16.0), 0.4));
     }
 
     #[test]

@@ -137,16 +137,22 @@ impl ObstacleMap {
                 continue;
             }
             let (tile, bit) = tile_of(cell(p.x, p.y));
-            let full = self.tiles.len() >= MAX_TILES && !self.tiles.contains_key(&tile);
-            let known = self.tiles.get(&tile).is_some_and(|t| t.known & (1 << bit) != 0);
-            if known {
-                let t = self.tiles.get_mut(&tile).expect("known cell");
-                t.top[bit] = t.top[bit].max(p.z as f32);
-            } else if !full {
-                let t = self.tiles.entry(tile).or_insert(Tile { known: 0, top: [0.0; TILE_CELLS * TILE_CELLS] });
-                t.known |= 1 << bit;
-                t.top[bit] = p.z as f32;
-                self.cells += 1;
+            let (mask, z) = (1u64 << bit, p.z as f32);
+            let room = self.tiles.len() < MAX_TILES;
+            match self.tiles.get_mut(&tile) {
+                Some(t) if t.known & mask != 0 => t.top[bit] = t.top[bit].max(z),
+                Some(t) => {
+                    t.known |= mask;
+                    t.top[bit] = z;
+                    self.cells += 1;
+                }
+                None if room => {
+                    let mut t = Tile { known: mask, top: [0.0; TILE_CELLS * TILE_CELLS] };
+                    t.top[bit] = z;
+                    self.tiles.insert(tile, t);
+                    self.cells += 1;
+                }
+                None => {}
             }
         }
     }

@@ -148,7 +148,8 @@ did not help either.\n\n\
 (Algorithms 1 and 2) in one line.";
 
 /// What the climb rewards, from the runs: the semi-exhaustive search's own climb beside ConvCAO's, per area
-/// (4 UAVs), with the first 10 steps' mean J of each. `None` without a semi-exhaustive run.
+/// (4 UAVs), with the share of its final J each reaches over its first 10 steps. `None` without a
+/// semi-exhaustive run.
 fn climb_note(all: &[ConditionRuns]) -> Option<String> {
     let of = |policy: Policy, area: u8| {
         all.iter().find(|c| c.condition.policy == policy && c.condition.area == area && c.condition.uavs == 4)

@@ -7,7 +7,7 @@
 
 use crate::lockstep::Lockstep;
 use crate::traffic::Object;
-use convcao_proto::process::thread_cpu_ms;
+use convcao_proto::process::{thread_cpu_ms, wall_clock_us};
 use convcao_proto::{UavId, encode};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
@@ -20,6 +20,10 @@ pub struct Rendered {
     /// Rendering it (RGB and depth), milliseconds: wall time, and the CPU time of its thread.
     pub render_ms: f64,
     pub render_cpu_ms: f64,
+    /// When its render began and when it was encoded, on its render thread (wall clock, µs): with the
+    /// publishing thread's times, where a frame waits between rendered and sent.
+    pub started_us: u64,
+    pub encoded_us: u64,
 }
 
 /// Renders the frames of `uavs` (those in the world) on up to `threads` threads and calls `deliver` on the
@@ -33,10 +37,12 @@ pub fn render_frames(
     mut deliver: impl FnMut(Rendered),
 ) {
     let render = |uav: UavId| {
+        let started_us = wall_clock_us();
         let (started, cpu) = (Instant::now(), thread_cpu_ms());
         let frame = sim.frame_of(uav, objects)?;
         let (render_ms, render_cpu_ms) = (started.elapsed().as_secs_f64() * 1e3, thread_cpu_ms() - cpu);
-        Some(Rendered { uav, bytes: encode(&frame), render_ms, render_cpu_ms })
+        let bytes = encode(&frame);
+        Some(Rendered { uav, bytes, render_ms, render_cpu_ms, started_us, encoded_us: wall_clock_us() })
     };
     let threads = threads.clamp(1, uavs.len().max(1));
     if threads == 1 {
@@ -112,6 +118,7 @@ mod tests {
         for (a, b) in one.iter().zip(&many) {
             assert_eq!((a.uav, &a.bytes), (b.uav, &b.bytes), "a frame does not depend on its thread");
             assert!(b.render_ms > 0.0 && b.render_cpu_ms > 0.0);
+            assert!(b.started_us > 0 && b.started_us <= b.encoded_us, "a frame is encoded after its render began");
         }
         let mut none = 0;
         render_frames(&sim, &[UavId(99)], &objects, 4, |_| none += 1);

@@ -104,6 +104,14 @@ pub struct FrameTimes {
     /// Rendering it, milliseconds: wall time and its thread's CPU time.
     pub render_ms: f64,
     pub render_cpu_ms: f64,
+    /// Wall clock, µs: its render began, it was encoded (both on its render thread), it reached the thread that
+    /// publishes it, and publishing it ended. The first three are 0 in timelines written before they were kept.
+    #[serde(default)]
+    pub started_us: u64,
+    #[serde(default)]
+    pub encoded_us: u64,
+    #[serde(default)]
+    pub handed_over_us: u64,
     pub published_us: u64,
     /// Its size on the wire.
     pub bytes: usize,
@@ -116,6 +124,9 @@ impl FrameTimes {
             uav: frame.uav,
             render_ms: frame.render_ms,
             render_cpu_ms: frame.render_cpu_ms,
+            started_us: frame.started_us,
+            encoded_us: frame.encoded_us,
+            handed_over_us: wall_clock_us(),
             published_us: 0,
             bytes: frame.bytes.len(),
         }

@@ -236,7 +236,16 @@ mod tests {
     }
 
     fn frame(uav: u32, render_ms: f64, published_us: u64) -> FrameTimes {
-        FrameTimes { uav: UavId(uav), render_ms, render_cpu_ms: render_ms, published_us, bytes: 1000 }
+        FrameTimes {
+            uav: UavId(uav),
+            render_ms,
+            render_cpu_ms: render_ms,
+            started_us: 0,
+            encoded_us: 0,
+            handed_over_us: 0,
+            published_us,
+            bytes: 1000,
+        }
     }
 
     /// Two UAVs, one step every 10 ms (µs offsets within step k start at 10 000 · k).

@@ -120,7 +120,11 @@ seen from both poses at their old confidence | 50.54 / 51.31 | 62.34 | |\n\
 | J_i(k) = (1 − β)·m_i(k) + β·(J_i(k−1) + Δ_i(k)) with the Δ_i of the row above, a filter between the marginal \
 contribution (β = 0, the default) and the sum of those Δ_i (β = 1): β = 0.5 / 0.8 | 60.70 / 59.79 | 62.34 | |\n\
 | yaw's scale in φ halved / doubled against the window's spread of headings (the ridge then weighs turning less \
-/ more than moving) | 61.76 / 61.78 | 62.34 | |\n\n\
+/ more than moving) | 61.76 / 61.78 | 62.34 | |\n\
+| m_i split in two, each fitted with its own GCV ridge and the two fits summed, so that the traffic's noise can \
+be smoothed more than the parked cars' signal: the still part over detections with one of the same class at k−1 \
+within 1.5 m, or none within 12 m (an object nobody saw before counts as still), the rest moving; the same with \
+only the 1.5 m match still | 61.83 / 60.87 | 62.34 | 19 / 32 (median ratio 1.019), 13 / 32 |\n\n\
 Thirty-two seeds resolve about ±2 % of the mean; nothing since the GCV ridge moved it by more than that in the \
 right direction. The one-step delay costs 4 % where what its filter removes was worth under 1 %: the freshest \
 sample, at the pose the candidates are drawn around, is what the choice leans on, and a bias towards the last \

@@ -296,8 +296,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     let options = LaunchOptions { file, out: args.out, bins, progress: !args.quiet, issue_certs, grow, view };
     let summary = runtime.block_on(launch(options))?;
     println!(
-        "{} steps with {} UAVs on area #{}: J from {:.2} (first {} steps) to {:.2} (last {}), {:.1} steps/s \
-         ({:.0} % of the {:.1} that rendering and detection alone would allow on {} cores), coordination \
+        "{} steps with {} UAVs on area #{}: J from {:.2} (first {} steps) to {:.2} (last {}), {}, coordination \
          overhead {:.2} ms (median)",
         summary.steps,
         summary.uavs,
@@ -306,14 +305,24 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         summary.steps.min(5),
         summary.final_j,
         summary.steps.min(50),
-        summary.steps_per_s,
-        100.0 * summary.steps_per_s / summary.ideal_steps_per_s.max(1e-9),
-        summary.ideal_steps_per_s,
-        summary.cores,
+        rate_phrase(summary.steps_per_s, summary.ideal_steps_per_s, summary.cores),
         summary.coordination_overhead_ms.median
     );
     println!("results in {}: report.html, summary.json, run.jsonl, j.png, trajectories.png, views/", out.display());
     Ok(())
+}
+
+/// The run's rate against the ideal, or why there is none: the launcher times the steps it sees, and one that
+/// saw fewer than two (it could not decode the coordinator's messages, say) has nothing to time.
+fn rate_phrase(steps_per_s: f64, ideal_steps_per_s: f64, cores: usize) -> String {
+    if steps_per_s <= 0.0 {
+        return "steps/s not measured (the launcher saw fewer than two steps)".into();
+    }
+    format!(
+        "{steps_per_s:.1} steps/s ({:.0} % of the {ideal_steps_per_s:.1} that rendering and detection alone would \
+         allow on {cores} cores)",
+        100.0 * steps_per_s / ideal_steps_per_s.max(1e-9)
+    )
 }
 
 /// Secures the run unless `--insecure`: a `tls/` router, and the certificates in `out/certs` (made by the
@@ -360,4 +369,18 @@ fn replay(dir: &std::path::Path) -> anyhow::Result<()> {
         println!("step {}: {} logged {} but replays as {}", m.step, m.what, m.logged, m.replayed);
     }
     anyhow::bail!("{} of {} steps' values did not match the log", report.mismatches.len(), report.steps)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::rate_phrase;
+
+    #[test]
+    fn the_rate_is_given_against_the_ideal_or_said_to_be_missing() {
+        assert_eq!(
+            rate_phrase(22.4, 31.2, 2),
+            "22.4 steps/s (72 % of the 31.2 that rendering and detection alone would allow on 2 cores)"
+        );
+        assert_eq!(rate_phrase(0.0, 31.2, 2), "steps/s not measured (the launcher saw fewer than two steps)");
+    }
 }

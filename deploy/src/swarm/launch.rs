@@ -190,6 +190,15 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
     }
     procs.stop_all(Duration::from_secs(3));
     let frames = observer.last_frames();
+    let refused = observer.refused();
+    if !refused.counts.is_empty() {
+        // The swarm may have run well without the launcher: what it missed is its progress, its rate and views.
+        tracing::warn!(
+            counts = ?refused.counts,
+            "the launcher could not decode the coordinator's Δ messages it names (a coordinator of another \
+             version?): the progress, steps/s and final views miss those steps"
+        );
+    }
     let _ = observer.session.close().await;
     // Whatever ran is summarised and drawn, an interrupted or failed run included.
     let (_, records) = RunLog::open(&out.join("run.jsonl"))?;

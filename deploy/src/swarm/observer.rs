@@ -8,7 +8,7 @@ use convcao_proto::keys::Keys;
 use convcao_proto::messages::{SensorFrame, StepContributions};
 use convcao_proto::net::NetConfig;
 use convcao_proto::security::MAX_AGENT_IDS;
-use convcao_proto::{UavId, decode};
+use convcao_proto::{Refusals, UavId, decode};
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -28,6 +28,8 @@ pub struct Observer {
     steps: mpsc::Receiver<StepSeen>,
     frames: Arc<Mutex<BTreeMap<UavId, SensorFrame>>>,
     keeping_frames: bool,
+    /// Δ messages that did not decode (logged as they come): a coordinator of another version, or garbage.
+    refusals: Arc<Mutex<Refusals>>,
     /// Kept for as long as the observer lives: dropping one undeclares it.
     subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
 }
@@ -43,13 +45,21 @@ impl Observer {
         let session = net.open().await.with_context(|| format!("cannot open the run's router on {}", z.router))?;
         // Progress only: when the launcher falls behind, a dropped step shows as a jump of the bar.
         let (tx, steps) = mpsc::channel(4096);
+        let refusals = Arc::new(Mutex::new(Refusals::default()));
+        let counted = refusals.clone();
         let mut subscribers = Vec::new();
         subscribers.push(
             session
                 .declare_subscriber(keys.contributions())
                 .callback(move |s| {
-                    // Untrusted like any message: what does not decode is not progress.
-                    if let Ok(c) = decode::<StepContributions>(&s.payload().to_bytes()) {
+                    // Untrusted like any message: what does not decode is not progress, and is counted.
+                    let key = s.key_expr().as_str();
+                    let decoded = counted.lock().expect("refusals").decode::<StepContributions>(
+                        "contributions",
+                        key,
+                        &s.payload().to_bytes(),
+                    );
+                    if let Some(c) = decoded {
                         let uavs = c.contributions.iter().map(|c| c.uav).collect();
                         let _ = tx.try_send(StepSeen { step: c.step, j: c.score, uavs, at: Instant::now() });
                     }
@@ -57,7 +67,8 @@ impl Observer {
                 .await
                 .map_err(|e| anyhow::anyhow!("cannot subscribe to the Δ messages: {e}"))?,
         );
-        let mut observer = Self { session, steps, frames: Arc::default(), keeping_frames: false, subscribers };
+        let mut observer =
+            Self { session, steps, frames: Arc::default(), keeping_frames: false, refusals, subscribers };
         if keep_frames {
             observer.keep_frames(keys).await?;
         }
@@ -89,6 +100,11 @@ impl Observer {
     /// The next step published, waiting at most `timeout`.
     pub async fn next_step(&mut self, timeout: Duration) -> Option<StepSeen> {
         tokio::time::timeout(timeout, self.steps.recv()).await.ok().flatten()
+    }
+
+    /// The Δ messages refused so far, by reason.
+    pub fn refused(&self) -> Refusals {
+        self.refusals.lock().expect("refusals").clone()
     }
 
     /// Each UAV's latest frame.

@@ -51,6 +51,13 @@ impl ScaleRow {
     pub fn ideal_cpu_ms(&self) -> f64 {
         if self.ideal_steps_per_s > 0.0 { self.cores as f64 * 1e3 / self.ideal_steps_per_s } else { 0.0 }
     }
+
+    /// The ratio the cores would reach if they never idled: the CPU the ideal counts over all the swarm's CPU
+    /// per step (every process kind, the launcher's router included). `None` without CPU samples.
+    pub fn cpu_bound(&self) -> Option<f64> {
+        let all: f64 = self.cost.cpu_ms_per_step.values().sum();
+        (all > 0.0 && self.ideal_steps_per_s > 0.0).then(|| self.ideal_cpu_ms() / all)
+    }
 }
 
 /// What to run.

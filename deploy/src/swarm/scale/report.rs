@@ -67,11 +67,12 @@ pub fn tables(rows: &[ScaleRow]) -> String {
         );
     }
     s += "\nCost: CPU ms per step by process kind (all its processes; the launcher hosts the router), the CPU the \
-          ideal counts (n · (render + detect)), peak RSS MB per process, and kB per step on each link (Δ counted \
-          once per receiver).\n\n";
-    s += "| UAVs | CPU sim / coordinator / agents / launcher | ideal CPU | RSS sim / coordinator / agent / launcher | \
-          frames | reports | Δ | commands | router in / out |\n";
-    s += "| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+          ideal counts (n · (render + detect)), the CPU bound (that CPU over all of it: the ratio with no core ever \
+          idle) and the ratio's share of it, peak RSS MB per process, and kB per step on each link (Δ counted once \
+          per receiver).\n\n";
+    s += "| UAVs | CPU sim / coordinator / agents / launcher | ideal CPU | CPU bound | ratio ÷ bound | RSS sim / \
+          coordinator / agent / launcher | frames | reports | Δ | commands | router in / out |\n";
+    s += "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
     for r in rows {
         let cpu = |k: &str| r.cost.cpu_ms_per_step.get(k).map_or("—".into(), |v| format!("{v:.1}"));
         let rss = |k: &str| r.cost.rss_mb.get(k).map_or("—".into(), |v| format!("{v:.0}"));
@@ -79,15 +80,21 @@ pub fn tables(rows: &[ScaleRow]) -> String {
         let kb = |v: f64| format!("{:.1}", v / 1e3);
         let delta_out =
             b.router_out - b.sim_to_agents - b.sim_to_coordinator - b.agents_to_coordinator - b.agents_to_sim;
+        let (bound, share) = match r.cpu_bound() {
+            Some(bound) => (format!("{bound:.2}"), format!("{:.2}", r.ratio() / bound)),
+            None => ("—".into(), "—".into()),
+        };
         let _ = writeln!(
             s,
-            "| {} | {} / {} / {} / {} | {:.1} | {} / {} / {} / {} | {} | {} | {} | {} | {} / {} |",
+            "| {} | {} / {} / {} / {} | {:.1} | {} | {} | {} / {} / {} / {} | {} | {} | {} | {} | {} / {} |",
             uavs(r),
             cpu("sim-server"),
             cpu("coordinator"),
             cpu("agent"),
             cpu("launcher"),
             r.ideal_cpu_ms(),
+            bound,
+            share,
             rss("sim-server"),
             rss("coordinator"),
             rss("agent"),
@@ -244,7 +251,16 @@ mod tests {
         let t = tables(std::slice::from_ref(&r));
         assert!(t.contains("| 4 | #1 | 40 | 20.00 | 50.00 | 0.40 | 2.50 | 3.50 | 3.00 / 7.00 | 0 / 0 |"), "{t}");
         assert!(t.contains("| 4 | 4.00 | 4.00 | 0.50 | 1.00 | 0.50 | 10.00 |"), "{t}");
-        assert!(t.contains("| 4 | — / — / 15.2 / — | 40.0 | — / — / 57 / — | 1075.4 |"), "{t}");
+        assert!(t.contains("| 4 | — / — / 15.2 / — | 40.0 | 2.62 | 0.15 | — / — / 57 / — | 1075.4 |"), "{t}");
+        // 40 ms of the ideal's CPU in 50 of the swarm's: no idle core could do better than 0.8, and 0.4 is half.
+        let kinds = [("sim-server", 20.0), ("coordinator", 1.0), ("agent", 25.0), ("launcher", 4.0)];
+        let cpu_ms_per_step = kinds.iter().map(|&(k, v)| (k.to_string(), v)).collect();
+        let all = ScaleRow { cost: ProcessCost { cpu_ms_per_step, ..r.cost.clone() }, ..r.clone() };
+        assert!((all.cpu_bound().unwrap() - 0.8).abs() < 1e-12);
+        assert!(tables(std::slice::from_ref(&all)).contains("| 20.0 / 1.0 / 25.0 / 4.0 | 40.0 | 0.80 | 0.50 |"));
+        let unsampled = ScaleRow { cost: ProcessCost::default(), ..r.clone() };
+        assert_eq!(unsampled.cpu_bound(), None);
+        assert!(tables(std::slice::from_ref(&unsampled)).contains("| 40.0 | — | — |"));
         let grown = ScaleRow { added: Some((16, Some(22))), ..row(64, 3.0, 4.0) };
         assert!(tables(std::slice::from_ref(&grown)).contains("| 64 + 16 (all from step 22) | #1 |"));
         let c = chart(&[r.clone(), row(16, 5.0, 12.5), grown]);

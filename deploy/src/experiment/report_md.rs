@@ -124,7 +124,12 @@ contribution (β = 0, the default) and the sum of those Δ_i (β = 1): β = 0.5 
 | m_i split in two, each fitted with its own GCV ridge and the two fits summed, so that the traffic's noise can \
 be smoothed more than the parked cars' signal: the still part over detections with one of the same class at k−1 \
 within 1.5 m, or none within 12 m (an object nobody saw before counts as still), the rest moving; the same with \
-only the 1.5 m match still | 61.83 / 60.87 | 62.34 | 19 / 32 (median ratio 1.019), 13 / 32 |\n\n\
+only the 1.5 m match still | 61.83 / 60.87 | 62.34 | 19 / 32 (median ratio 1.019), 13 / 32 |\n\
+| the traffic's realised share of m_i replaced by its expected share, in UAV i's own agent: where its depth image \
+showed the same ground (4 m cells, below 3 m) at k−1 and k, the confidence R(k) of its detections with none of \
+their class within 1.5 m at k−1 (a quarter to a third of all its detections' confidence) replaced by E(k), the \
+mean confidence of such detections each of those cells carried over every step the UAV saw it twice in a row: \
+the sample m_i(k) − R(k) + E(k); the same with 8 m cells | 61.12 / 60.41 | 62.34 | 11 / 32, 11 / 32 |\n\n\
 Thirty-two seeds resolve about ±2 % of the mean; nothing since the GCV ridge moved it by more than that in the \
 right direction. The one-step delay costs 4 % where what its filter removes was worth under 1 %: the freshest \
 sample, at the pose the candidates are drawn around, is what the choice leans on, and a bias towards the last \

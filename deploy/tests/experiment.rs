@@ -1,7 +1,7 @@
 //! `swarm experiment` as a user runs it: the quick suite produces every figure, the report and the figures'
 //! numbers; a single condition writes its per-run logs and its final J per seed; a second invocation resumes
-//! (runs nothing again), an earlier run of a baseline is reused only once it reproduces, and a bad argument is
-//! refused.
+//! (runs nothing again), an earlier run of a baseline is reused only once it reproduces, a condition is compared
+//! seed by seed with an earlier experiment's runs, and a bad argument is refused.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -142,4 +142,71 @@ fn a_baseline_is_reused_only_when_its_first_seed_reproduces() {
         stored.to_str().unwrap(),
     ]);
     assert!(!ok && err.contains("none of these conditions' baselines"), "{err}");
+}
+
+#[test]
+fn a_condition_is_compared_seed_by_seed_with_an_earlier_experiment() {
+    let (stay, convcao) = (scratch("against-stay"), scratch("against-convcao"));
+    let world = ["--area", "1", "--uavs", "2", "--steps", "5", "--seeds", "0,1,2", "--quiet"];
+    let (ok, log) =
+        swarm(&[&["experiment", "--policy", "stay"][..], &world, &["--out", stay.to_str().unwrap()]].concat());
+    assert!(ok, "{log}");
+    let fly = |against: &Path| {
+        swarm(
+            &[
+                &["experiment", "--policy", "convcao"][..],
+                &world,
+                &["--out", convcao.to_str().unwrap(), "--against", against.to_str().unwrap()],
+            ]
+            .concat(),
+        )
+    };
+    // A directory stands for its j.csv; without a ConvCAO condition there, the one other policy on the world.
+    let (ok, log) = fly(&stay);
+    assert!(ok && log.contains("convcao-a1-n2 against stay-a1-n2") && log.contains("over 3 paired seeds"), "{log}");
+    let pairing = &json(&convcao.join("against.json"))["pairings"][0];
+    let own = json(&convcao.join("summary.json"));
+    let mean_of = |summary: &serde_json::Value| {
+        summary["conditions"].as_object().unwrap().values().next().unwrap()["mean_final_j"].as_f64().unwrap()
+    };
+    assert_eq!(pairing["pairs"], 3);
+    assert!((pairing["mean_final_j"].as_f64().unwrap() - mean_of(&own)).abs() < 1e-9, "{pairing}");
+    assert!(
+        (pairing["against_mean_final_j"].as_f64().unwrap() - mean_of(&json(&stay.join("summary.json")))).abs() < 1e-9
+    );
+    // Against itself: every seed ties, the final J read back from j.csv is the run's own.
+    let (ok, log) = fly(&convcao.join("j.csv"));
+    assert!(ok && log.contains("higher on 0, lower on 0, median ratio 1.000, sign test p = 1.000"), "{log}");
+    // Nothing to pair with (runs of another length): refused, after the results are written.
+    let short = scratch("against-short");
+    let (ok, _) = swarm(&[
+        "experiment",
+        "--policy",
+        "stay",
+        "--uavs",
+        "2",
+        "--steps",
+        "4",
+        "--seeds",
+        "0",
+        "--quiet",
+        "--out",
+        short.to_str().unwrap(),
+    ]);
+    assert!(ok);
+    let (ok, err) = fly(&short);
+    assert!(!ok && err.contains("none of these conditions has runs there"), "{err}");
+    // A path that is not there is refused before anything is flown.
+    let nowhere = scratch("against-nowhere");
+    let fresh = scratch("against-fresh");
+    let (ok, err) = swarm(
+        &[
+            &["experiment", "--policy", "convcao"][..],
+            &world,
+            &["--out", fresh.to_str().unwrap(), "--against", nowhere.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    assert!(!ok && err.contains("cannot read"), "{err}");
+    assert!(!fresh.exists(), "runs were flown before the comparison's file was read");
 }

@@ -2,9 +2,9 @@
 //! in-process and written out as per-run logs, CSVs, `summary.json`, the figures and `REPORT.md`.
 
 use super::report::{self, ConditionRuns};
-use super::reuse;
 use super::suite::{self, Suite};
 use super::{Condition, Policy, plots};
+use super::{against, reuse};
 use crate::swarm::config::SwarmFile;
 use anyhow::{Context, bail};
 use std::path::{Path, PathBuf};
@@ -41,6 +41,12 @@ pub struct ExperimentArgs {
     /// --out remembers it: resuming that directory without --reuse is refused rather than flying them all
     #[arg(long)]
     reuse: Option<PathBuf>,
+    /// An earlier experiment's j.csv (or its output directory): pair every condition's runs with its runs there,
+    /// seed by seed (the same condition; for a single condition without one, the one other policy there on the
+    /// same area and swarm size), and print the means, the seeds won and lost, the median per-seed ratio and the
+    /// sign test's p-value (also in against.json)
+    #[arg(long)]
+    against: Option<PathBuf>,
     /// Worker threads, one run each at a time
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=64))]
     workers: u64,
@@ -88,6 +94,8 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
         }
         (None, None) => bail!("give --suite or --policy"),
     };
+    // Read first, so that a wrong path fails before hours of flying, not after.
+    let against = args.against.as_deref().map(against_file).map(|p| reuse::read(&p).map(|s| (p, s))).transpose()?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let started = std::time::Instant::now();
     let (workers, progress) = (args.workers as usize, !args.quiet);
@@ -150,6 +158,51 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
         started.elapsed().as_secs_f64(),
         args.out.display()
     );
+    if args.suite.is_none() {
+        for c in &all {
+            let (m, sd) = c.final_j();
+            println!(
+                "{}: final J {m:.2} ± {sd:.2} over {} runs, climb {:.2}",
+                c.condition.id(),
+                c.runs.len(),
+                c.climb_ratio()
+            );
+        }
+    }
+    if let Some((path, stored)) = against {
+        compare(&args.out, &path, &all, &stored)?;
+    }
+    Ok(())
+}
+
+/// `--against` names a j.csv or a directory holding one.
+fn against_file(path: &Path) -> PathBuf {
+    if path.is_dir() { path.join(reuse::FILE) } else { path.to_owned() }
+}
+
+/// Prints each condition against its runs in `path` and writes them to `against.json`.
+fn compare(out: &Path, path: &Path, all: &[ConditionRuns], stored: &reuse::Stored) -> anyhow::Result<()> {
+    let (paired, alone) = against::pair_all(all, stored);
+    if !paired.is_empty() {
+        println!("against {}:", path.display());
+    }
+    for p in &paired {
+        println!("  {p}");
+    }
+    for id in &alone {
+        eprintln!("--against {}: no runs there to pair {id} with", path.display());
+    }
+    let file = out.join("against.json");
+    let json = serde_json::json!({ "against": path.display().to_string(), "pairings": paired, "unpaired": alone });
+    std::fs::write(&file, serde_json::to_string_pretty(&json)? + "\n")
+        .with_context(|| format!("cannot write {}", file.display()))?;
+    if paired.is_empty() {
+        bail!(
+            "--against {}: none of these conditions has runs there of the same length (the same condition, or for a \
+             single condition the one other policy on its area and swarm size)",
+            path.display()
+        );
+    }
     Ok(())
 }
 

@@ -5,6 +5,7 @@
 //! Every run is one seed: a city, its traffic and the UAVs' start poses in the area all come from it, so every
 //! policy is compared with the others on the same worlds, paired by seed.
 
+pub mod against;
 pub mod chart;
 pub mod command;
 pub mod fly;

@@ -131,7 +131,10 @@ their class within 1.5 m at k−1 (a quarter to a third of all its detections' c
 mean confidence of such detections each of those cells carried over every step the UAV saw it twice in a row: \
 the sample m_i(k) − R(k) + E(k); the same with 8 m cells | 61.12 / 60.41 | 62.34 | 11 / 32, 11 / 32 |\n\n\
 Thirty-two seeds resolve about ±2 % of the mean; nothing since the GCV ridge moved it by more than that in the \
-right direction. The one-step delay costs 4 % where what its filter removes was worth under 1 %: the freshest \
+right direction. The seed counts say the same: over 32 paired seeds the two-sided sign test reaches p = 0.05 at 22 \
+seeds one way (p = 0.02 at 23), and of the changes above only persistence with κ = 1 is that clear (better on 9 of \
+32, p = 0.02), and it is worse; every other count, 11 to 19 of 32, has p ≥ 0.11 (`swarm experiment --against` \
+prints the test for a change). The one-step delay costs 4 % where what its filter removes was worth under 1 %: the freshest \
 sample, at the pose the candidates are drawn around, is what the choice leans on, and a bias towards the last \
 direction (persistence) costs as much as it weighs. Averaging the best candidates took the mean flight per step \
 from 2.6 to 1.9 m. The view-swapped Δ_i, summed, drifts: what it misses (objects the old pose could not see behind \

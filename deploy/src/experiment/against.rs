@@ -55,14 +55,15 @@ fn p_value(p: f64) -> String {
     if p >= 0.001 { format!("{p:.3}") } else { format!("{p:.1e}") }
 }
 
-/// Each condition paired with its partner in `stored`; a condition without one is named in the second list.
+/// Each condition paired with its partner in `stored`; a condition without one is named, with its number of
+/// steps, in the second list.
 pub fn pair_all(conditions: &[ConditionRuns], stored: &Stored) -> (Vec<Pairing>, Vec<String>) {
     let single = conditions.len() == 1;
     let (mut paired, mut alone) = (Vec::new(), Vec::new());
     for c in conditions {
         match partner(c, stored, single).and_then(|id| pair(c, &id, stored)) {
             Some(p) => paired.push(p),
-            None => alone.push(c.condition.id()),
+            None => alone.push(format!("{} ({} steps)", c.condition.id(), c.condition.steps)),
         }
     }
     (paired, alone)
@@ -201,12 +202,12 @@ mod tests {
         store(&mut stored, "random-walk-a3-n4", &[(1, 3.0)], 60);
         let (paired, alone) = pair_all(std::slice::from_ref(&mine), &stored);
         assert!(paired.is_empty());
-        assert_eq!(alone, vec!["convcao-a3-n4".to_owned()]);
+        assert_eq!(alone, vec!["convcao-a3-n4 (60 steps)".to_owned()]);
         // Within a suite only the same condition counts.
         let (paired, alone) = pair_all(&[mine.clone(), runs(Policy::Stay, &[(1, 2.0)])], &stored);
         assert_eq!(paired.len(), 1);
         assert_eq!(paired[0].condition, "stay-a3-n4");
-        assert_eq!(alone, vec!["convcao-a3-n4".to_owned()]);
+        assert_eq!(alone, vec!["convcao-a3-n4 (60 steps)".to_owned()]);
     }
 
     #[test]

@@ -7,7 +7,7 @@
 //! holds exactly one. Besides the means, the comparison gives what a mean hides: on how many seeds the change
 //! did better, the median of the per-seed ratios, and the two-sided sign test's p-value over the seeds that differ.
 
-use super::report::{ConditionRuns, RunSummary, median};
+use super::report::{ConditionRuns, RunSummary, mean, median};
 use super::reuse::Stored;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -101,15 +101,14 @@ fn pair(c: &ConditionRuns, against: &str, stored: &Stored) -> Option<Pairing> {
     if pairs.is_empty() {
         return None;
     }
-    let n = pairs.len() as f64;
     let better = pairs.iter().filter(|(a, b)| a > b).count();
     let worse = pairs.iter().filter(|(a, b)| a < b).count();
     Some(Pairing {
         condition: c.condition.id(),
         against: against.to_owned(),
         pairs: pairs.len(),
-        mean_final_j: pairs.iter().map(|p| p.0).sum::<f64>() / n,
-        against_mean_final_j: pairs.iter().map(|p| p.1).sum::<f64>() / n,
+        mean_final_j: mean(&pairs.iter().map(|p| p.0).collect::<Vec<_>>()),
+        against_mean_final_j: mean(&pairs.iter().map(|p| p.1).collect::<Vec<_>>()),
         better,
         worse,
         median_ratio: median(pairs.iter().map(|(a, b)| a / b).collect()),

@@ -25,7 +25,7 @@ pub struct RunSummary {
     pub late_poses: Vec<(f64, f64)>,
 }
 
-fn mean(v: &[f64]) -> f64 {
+pub fn mean(v: &[f64]) -> f64 {
     if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 }
 }
 

@@ -129,11 +129,20 @@ only the 1.5 m match still | 61.83 / 60.87 | 62.34 | 19 / 32 (median ratio 1.019
 showed the same ground (4 m cells, below 3 m) at k−1 and k, the confidence R(k) of its detections with none of \
 their class within 1.5 m at k−1 (a quarter to a third of all its detections' confidence) replaced by E(k), the \
 mean confidence of such detections each of those cells carried over every step the UAV saw it twice in a row: \
-the sample m_i(k) − R(k) + E(k); the same with 8 m cells | 61.12 / 60.41 | 62.34 | 11 / 32, 11 / 32 |\n\n\
+the sample m_i(k) − R(k) + E(k); the same with 8 m cells | 61.12 / 60.41 | 62.34 | 11 / 32, 11 / 32 |\n\
+| GCV's charge for the fit's effective parameters scaled, GCV(λ) = RSS / (1 − γ·df/n)² (noise that persists \
+from step to step makes plain GCV choose too little smoothing; γ = 1.4 is Kim and Gu's modified GCV): \
+γ = 1.4 / 2 / 0.7 | 61.32 / 61.06 / 60.36 | 62.34 | 10 / 32, 12 / 32, 11 / 32 |\n\
+| the frame's own layout as a hint, from one image at one time and so free of the traffic's change: Ĵ_i(c) + w × \
+(the confidence of UAV i's detections in the outer quarters of its image, left minus right, times the candidate's \
+turn and its sideways step; in the far minus the near part of the image, times its step forward; the slopes \
+regressed on the default's logs, where the layout explains 3 % of the next step's change of m_i): w = 1 / 3 / 10 \
+| 62.25 / 62.37 / 57.34 | 62.34 | 15 / 32, 18 / 32, 9 / 32 |\n\n\
 Thirty-two seeds resolve about ±2 % of the mean; nothing since the GCV ridge moved it by more than that in the \
 right direction. The seed counts say the same: over 32 paired seeds the two-sided sign test reaches p = 0.05 at 22 \
-seeds one way (p = 0.02 at 23), and of the changes above only persistence with κ = 1 is that clear (better on 9 of \
-32, p = 0.02), and it is worse; every other count, 11 to 19 of 32, has p ≥ 0.11 (`swarm experiment --against` \
+seeds one way (p = 0.02 at 23), and of the changes above only persistence with κ = 1 (better on 9 of 32, \
+p = 0.02), GCV with γ = 1.4 (10 of 32, p = 0.05) and the layout's hint with w = 10 (9 of 32, p = 0.02) are \
+that clear, and all three are worse; every other count, 11 to 19 of 32, has p ≥ 0.11 (`swarm experiment --against` \
 prints the test for a change). The one-step delay costs 4 % where what its filter removes was worth under 1 %: the freshest \
 sample, at the pose the candidates are drawn around, is what the choice leans on, and a bias towards the last \
 direction (persistence) costs as much as it weighs. Averaging the best candidates took the mean flight per step \
@@ -155,7 +164,11 @@ to subtract.** With the UAVs staying put (seeds 100–115), the step-to-step cha
 uncorrelated (mean pairwise correlation 0.007), and their lag-1 autocorrelation is −0.17 where \
 noise independent from sample to sample would give −0.5: most of it persists from one step to the next, so a \
 window of T samples averages it down less than T suggests, and prewhitening the fit for it (the last row above) \
-did not help either.\n\n\
+did not help either. **Nor can a map of what a UAV saw stand in for the fit.** In the logs of seeds 100–103 (offline), \
+of the still objects a UAV had seen (at one place on two steps) that its camera's frustum at its next pose took in \
+(within 100 m, occlusion not modelled), it detected 31 % there (24 % within 40 m), and the change of that map's \
+value from one pose to the next correlates 0.31 with the change of m_i: without the houses and trees in front of \
+them, a map of points predicts a view poorly.\n\n\
 `[algorithm] preset = \"paper\"` selects the paper's method \
 (Algorithms 1 and 2) in one line.";
 

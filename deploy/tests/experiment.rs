@@ -165,6 +165,9 @@ fn a_condition_is_compared_seed_by_seed_with_an_earlier_experiment() {
     let (ok, log) = fly(&stay);
     assert!(ok && log.contains("convcao-a1-n2 against stay-a1-n2") && log.contains("over 3 paired seeds"), "{log}");
     let pairing = &json(&convcao.join("against.json"))["pairings"][0];
+    let png = std::fs::read(convcao.join("against.png")).expect("against.png beside against.json");
+    assert!(png.starts_with(b"\x89PNG") && log.contains("seed by seed:"), "{log}");
+    assert_eq!(pairing["seeds"].as_array().map(Vec::len), Some(3), "{pairing}");
     let own = json(&convcao.join("summary.json"));
     let mean_of = |summary: &serde_json::Value| {
         summary["conditions"].as_object().unwrap().values().next().unwrap()["mean_final_j"].as_f64().unwrap()

@@ -29,6 +29,16 @@ pub struct Pairing {
     /// Two-sided sign test over the `better + worse` seeds that differ: the chance of a split at least this
     /// uneven if either side were as likely to win.
     pub sign_test_p: f64,
+    /// Every pair, by seed.
+    pub seeds: Vec<SeedPair>,
+}
+
+/// One seed's final J here and in the file.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SeedPair {
+    pub seed: u64,
+    pub final_j: f64,
+    pub against_final_j: f64,
 }
 
 impl std::fmt::Display for Pairing {
@@ -51,7 +61,7 @@ impl std::fmt::Display for Pairing {
 }
 
 /// Three decimals, or two significant digits below 0.001 (a p of "0.000" says nothing).
-fn p_value(p: f64) -> String {
+pub(crate) fn p_value(p: f64) -> String {
     if p >= 0.001 { format!("{p:.3}") } else { format!("{p:.1e}") }
 }
 
@@ -97,22 +107,27 @@ fn pair(c: &ConditionRuns, against: &str, stored: &Stored) -> Option<Pairing> {
         .filter(|((id, _), j)| id == against && j.len() as u64 == c.condition.steps)
         .map(|((_, seed), j)| (*seed, RunSummary::from_j(*seed, j.clone()).final_j))
         .collect();
-    let pairs: Vec<(f64, f64)> = c.runs.iter().filter_map(|r| theirs.get(&r.seed).map(|&t| (r.final_j, t))).collect();
-    if pairs.is_empty() {
+    let seeds: Vec<SeedPair> = c
+        .runs
+        .iter()
+        .filter_map(|r| theirs.get(&r.seed).map(|&t| SeedPair { seed: r.seed, final_j: r.final_j, against_final_j: t }))
+        .collect();
+    if seeds.is_empty() {
         return None;
     }
-    let better = pairs.iter().filter(|(a, b)| a > b).count();
-    let worse = pairs.iter().filter(|(a, b)| a < b).count();
+    let better = seeds.iter().filter(|s| s.final_j > s.against_final_j).count();
+    let worse = seeds.iter().filter(|s| s.final_j < s.against_final_j).count();
     Some(Pairing {
         condition: c.condition.id(),
         against: against.to_owned(),
-        pairs: pairs.len(),
-        mean_final_j: mean(&pairs.iter().map(|p| p.0).collect::<Vec<_>>()),
-        against_mean_final_j: mean(&pairs.iter().map(|p| p.1).collect::<Vec<_>>()),
+        pairs: seeds.len(),
+        mean_final_j: mean(&seeds.iter().map(|s| s.final_j).collect::<Vec<_>>()),
+        against_mean_final_j: mean(&seeds.iter().map(|s| s.against_final_j).collect::<Vec<_>>()),
         better,
         worse,
-        median_ratio: median(pairs.iter().map(|(a, b)| a / b).collect()),
+        median_ratio: median(seeds.iter().map(|s| s.final_j / s.against_final_j).collect()),
         sign_test_p: sign_test_p(better, worse),
+        seeds,
     })
 }
 

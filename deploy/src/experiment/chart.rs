@@ -129,6 +129,12 @@ impl Chart {
         self.canvas.line((cx - half_px * 0.6, my), (cx + half_px * 0.6, my), [0, 0, 0], 2);
     }
 
+    /// A filled dot of `radius` pixels at a data point.
+    pub fn dot(&mut self, x: f64, y: f64, radius: f64, color: [u8; 3]) {
+        let p = self.at(x, y);
+        self.canvas.disc(p, radius, color);
+    }
+
     /// A text label centred under a data point.
     pub fn label(&mut self, x: f64, y: f64, text: &str, color: [u8; 3]) {
         let (px, py) = self.at(x, y);

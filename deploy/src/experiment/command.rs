@@ -4,7 +4,7 @@
 use super::report::{self, ConditionRuns};
 use super::suite::{self, Suite};
 use super::{Condition, Policy, plots};
-use super::{against, reuse};
+use super::{against, against_plot, reuse};
 use crate::swarm::config::SwarmFile;
 use anyhow::{Context, bail};
 use std::path::{Path, PathBuf};
@@ -44,7 +44,7 @@ pub struct ExperimentArgs {
     /// An earlier experiment's j.csv (or its output directory): pair every condition's runs with its runs there,
     /// seed by seed (the same condition; for a single condition without one, the one other policy there on the
     /// same area and swarm size), and print the means, the seeds won and lost, the median per-seed ratio and the
-    /// sign test's p-value (also in against.json)
+    /// sign test's p-value (also in against.json; every seed's pair in against.png)
     #[arg(long)]
     against: Option<PathBuf>,
     /// Worker threads, one run each at a time
@@ -180,7 +180,8 @@ fn against_file(path: &Path) -> PathBuf {
     if path.is_dir() { path.join(reuse::FILE) } else { path.to_owned() }
 }
 
-/// Prints each condition against its runs in `path` and writes them to `against.json`.
+/// Prints each condition against its runs in `path` and writes them to `against.json`, and the seeds' final J
+/// to `against.png`.
 fn compare(out: &Path, path: &Path, all: &[ConditionRuns], stored: &reuse::Stored) -> anyhow::Result<()> {
     let (paired, alone) = against::pair_all(all, stored);
     if !paired.is_empty() {
@@ -196,6 +197,11 @@ fn compare(out: &Path, path: &Path, all: &[ConditionRuns], stored: &reuse::Store
     let json = serde_json::json!({ "against": path.display().to_string(), "pairings": paired, "unpaired": alone });
     std::fs::write(&file, serde_json::to_string_pretty(&json)? + "\n")
         .with_context(|| format!("cannot write {}", file.display()))?;
+    if let Some(picture) = against_plot::picture(&paired) {
+        let png = out.join("against.png");
+        picture.save_png(&png).with_context(|| format!("cannot write {}", png.display()))?;
+        println!("  seed by seed: {}", png.display());
+    }
     if paired.is_empty() {
         bail!(
             "--against {}: none of these conditions has runs there of the same length (the same condition, or for a \

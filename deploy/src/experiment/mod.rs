@@ -6,6 +6,7 @@
 //! policy is compared with the others on the same worlds, paired by seed.
 
 pub mod against;
+pub mod against_plot;
 pub mod chart;
 pub mod command;
 pub mod fly;

@@ -9,12 +9,12 @@ use std::fmt::Write;
 pub fn tables(rows: &[ScaleRow]) -> String {
     let mut s = String::new();
     s += "Rate: steps/s against cores / (n · (render + detect)), from the run's median CPU times.\n\n";
-    s += "| UAVs | area | steps | steps/s | ideal steps/s | ratio | render CPU ms | detect CPU ms | render / detect wall ms | steps missing / timed out |\n";
-    s += "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    s += "| UAVs | area | steps | steps/s | ideal steps/s | ratio | render CPU ms | detect CPU ms | render / detect wall ms | steps missing / timed out | host CPU stolen |\n";
+    s += "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
     for r in rows {
         let _ = writeln!(
             s,
-            "| {} | #{} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} / {:.2} | {} / {} |",
+            "| {} | #{} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} / {:.2} | {} / {} | {} |",
             uavs(r),
             r.area,
             r.steps,
@@ -26,7 +26,8 @@ pub fn tables(rows: &[ScaleRow]) -> String {
             r.render_ms,
             r.detect_ms,
             r.steps_with_missing,
-            r.timed_out_steps
+            r.timed_out_steps,
+            r.cost.host_cpu_stolen.map_or("—".to_string(), |f| format!("{:.1} %", 100.0 * f))
         );
     }
     s += "\nPhases, per UAV and step (medians, wall ms; scoring is per step).\n\n";
@@ -240,6 +241,7 @@ mod tests {
             cost: ProcessCost {
                 rss_mb: [("agent".to_string(), 57.0)].into_iter().collect(),
                 cpu_ms_per_step: [("agent".to_string(), 15.25)].into_iter().collect(),
+                host_cpu_stolen: Some(0.158),
             },
         }
     }
@@ -249,7 +251,10 @@ mod tests {
         let r = row(4, 20.0, 50.0);
         assert_eq!(r.ratio(), 0.4);
         let t = tables(std::slice::from_ref(&r));
-        assert!(t.contains("| 4 | #1 | 40 | 20.00 | 50.00 | 0.40 | 2.50 | 3.50 | 3.00 / 7.00 | 0 / 0 |"), "{t}");
+        assert!(
+            t.contains("| 4 | #1 | 40 | 20.00 | 50.00 | 0.40 | 2.50 | 3.50 | 3.00 / 7.00 | 0 / 0 | 15.8 % |"),
+            "{t}"
+        );
         assert!(t.contains("| 4 | 4.00 | 4.00 | 0.50 | 1.00 | 0.50 | 10.00 |"), "{t}");
         assert!(t.contains("| 4 | — / — / 15.2 / — | 40.0 | 2.62 | 0.15 | — / — / 57 / — | 1075.4 |"), "{t}");
         // 40 ms of the ideal's CPU in 50 of the swarm's: no idle core could do better than 0.8, and 0.4 is half.
@@ -261,6 +266,7 @@ mod tests {
         let unsampled = ScaleRow { cost: ProcessCost::default(), ..r.clone() };
         assert_eq!(unsampled.cpu_bound(), None);
         assert!(tables(std::slice::from_ref(&unsampled)).contains("| 40.0 | — | — |"));
+        assert!(tables(std::slice::from_ref(&unsampled)).contains("| 0 / 0 | — |"), "no steal reading: a dash");
         let grown = ScaleRow { added: Some((16, Some(22))), ..row(64, 3.0, 4.0) };
         assert!(tables(std::slice::from_ref(&grown)).contains("| 64 + 16 (all from step 22) | #1 |"));
         let c = chart(&[r.clone(), row(16, 5.0, 12.5), grown]);

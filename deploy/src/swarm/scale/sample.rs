@@ -19,6 +19,11 @@ pub struct ProcessCost {
     /// the first sample past the warm-up and the first sample that saw the last step: what a process does
     /// after the last step (the launcher's pictures and report) is not the steps' cost.
     pub cpu_ms_per_step: BTreeMap<String, f64>,
+    /// Of all the host's CPU time over the same steps, the share the hypervisor gave to other guests (steal in
+    /// `/proc/stat`): time the swarm was ready to run on cores this VM did not get, which the rate pays and the
+    /// CPU-time ideal does not see. `None` where `/proc/stat` has no steal field.
+    #[serde(default)]
+    pub host_cpu_stolen: Option<f64>,
 }
 
 /// Whose processes to watch: those whose command line holds `marker` (the run's file), and the launcher.
@@ -38,11 +43,15 @@ pub fn sample(watch: &Watch, done: &AtomicBool) -> ProcessCost {
     type Reading = (u64, f64);
     let mut spans: BTreeMap<u32, (Reading, Reading)> = BTreeMap::new();
     let mut last_steps = 0;
+    let mut host: Option<(HostCpu, HostCpu)> = None;
     while !done.load(Ordering::Relaxed) {
         let steps = count_lines(&watch.timeline);
         // Once the steps stop advancing, the readings stop too.
         let advanced = steps > last_steps;
         last_steps = last_steps.max(steps);
+        if let Some(now) = (steps > WARM_UP_STEPS && advanced).then(host_cpu).flatten() {
+            host.get_or_insert((now, now)).1 = now;
+        }
         for (pid, kind, proc_dir) in watched(watch) {
             if let Some(mb) = rss_mb(&proc_dir) {
                 let e = peak.entry(pid).or_insert((kind, 0.0));
@@ -69,7 +78,31 @@ pub fn sample(watch: &Watch, done: &AtomicBool) -> ProcessCost {
             *cpu_ms_per_step.entry(kind.clone()).or_insert(0.0) += (c1 - c0) / (s1 - s0) as f64;
         }
     }
-    ProcessCost { rss_mb, cpu_ms_per_step }
+    ProcessCost { rss_mb, cpu_ms_per_step, host_cpu_stolen: host.and_then(|(a, b)| stolen_share(a, b)) }
+}
+
+/// The host's CPU time stolen and in all, in clock ticks since boot (`/proc/stat`'s `cpu` line).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct HostCpu {
+    steal: u64,
+    total: u64,
+}
+
+fn host_cpu() -> Option<HostCpu> {
+    parse_host_cpu(&std::fs::read_to_string("/proc/stat").ok()?)
+}
+
+/// `cpu  user nice system idle iowait irq softirq steal guest guest_nice`: guest time is already inside user
+/// and nice, so the total is the first eight.
+fn parse_host_cpu(stat: &str) -> Option<HostCpu> {
+    let line = stat.lines().find(|l| l.starts_with("cpu "))?;
+    let ticks: Vec<u64> = line.split_whitespace().skip(1).map(|f| f.parse().ok()).collect::<Option<_>>()?;
+    Some(HostCpu { steal: *ticks.get(7)?, total: ticks.iter().take(8).sum() })
+}
+
+fn stolen_share(from: HostCpu, to: HostCpu) -> Option<f64> {
+    let total = to.total.checked_sub(from.total).filter(|t| *t > 0)?;
+    Some(to.steal.saturating_sub(from.steal) as f64 / total as f64)
 }
 
 /// `(pid, kind, /proc/<pid>)` of the watched processes alive now.
@@ -124,6 +157,20 @@ fn clock_ticks_per_s() -> f64 {
 mod tests {
     use super::*;
     use std::process::Command;
+
+    #[test]
+    fn the_hosts_stolen_share_is_read_from_proc_stat() {
+        let a = parse_host_cpu("cpu  100 0 20 800 10 0 5 65 0 0\ncpu0 50 0 10 400 5 0 2 30 0 0\n").unwrap();
+        assert_eq!(a, HostCpu { steal: 65, total: 1000 });
+        let b = parse_host_cpu("cpu  250 0 50 950 10 0 5 135 40 0\n").unwrap();
+        // 400 ticks later, 70 of them stolen; the guest column is not added again.
+        assert!((stolen_share(a, b).unwrap() - 70.0 / 400.0).abs() < 1e-12);
+        assert_eq!(stolen_share(a, a), None, "no time passed");
+        assert_eq!(parse_host_cpu("cpu  1 2 3 4\n"), None, "a kernel without the steal field");
+        assert_eq!(parse_host_cpu("intr 1 2\n"), None);
+        // This host's own file parses.
+        assert!(host_cpu().is_some_and(|h| h.total > 0));
+    }
 
     #[test]
     fn the_runs_processes_are_found_by_their_run_file_and_their_cpu_counted_per_step() {

@@ -12,15 +12,25 @@ const TIE: [u8; 3] = [120, 120, 120];
 const DIAGONAL: [u8; 3] = [90, 90, 90];
 const PANEL: (u32, u32) = (640, 520);
 
+/// What the panels call the two experiments, e.g. their output directories' names: a change flown against the
+/// default has the same condition id on both sides, and only where each was flown tells them apart.
+#[derive(Debug, Clone, Copy)]
+pub struct Sides<'a> {
+    /// This invocation's runs, drawn up.
+    pub here: &'a str,
+    /// The earlier runs, drawn across.
+    pub there: &'a str,
+}
+
 /// One panel per pairing, two to a row; `None` when nothing was paired.
-pub fn picture(pairings: &[Pairing]) -> Option<Canvas> {
-    let panels: Vec<Canvas> = pairings.iter().filter(|p| !p.seeds.is_empty()).map(panel).collect();
+pub fn picture(pairings: &[Pairing], sides: Sides) -> Option<Canvas> {
+    let panels: Vec<Canvas> = pairings.iter().filter(|p| !p.seeds.is_empty()).map(|p| panel(p, sides)).collect();
     (!panels.is_empty()).then(|| grid(panels, 2))
 }
 
-fn panel(p: &Pairing) -> Canvas {
+fn panel(p: &Pairing, sides: Sides) -> Canvas {
     let (lo, top) = axes(&p.seeds);
-    let title = format!("{} (up) against {} (across)", p.condition, p.against);
+    let title = title(p, sides);
     let x_label = format!("final J, sign test p = {}, median ratio {:.3}", p_value(p.sign_test_p), p.median_ratio);
     let mut chart = Chart::new(PANEL.0, PANEL.1, &title, &x_label, "J", (lo, top), (lo, top), true);
     let ties = p.pairs - p.better - p.worse;
@@ -33,6 +43,15 @@ fn panel(p: &Pairing) -> Canvas {
         chart.dot(s.against_final_j, s.final_j, 4.0, colour(s));
     }
     chart.into_canvas()
+}
+
+/// Which runs are up and which across: the two experiments, and the conditions too where they differ.
+fn title(p: &Pairing, sides: Sides) -> String {
+    if p.condition == p.against {
+        format!("{}: {} (up) against {} (across)", p.condition, sides.here, sides.there)
+    } else {
+        format!("{} {} (up) against {} {} (across)", sides.here, p.condition, sides.there, p.against)
+    }
 }
 
 /// The range both axes share, so that the diagonal is y = x: a little below the least final J (not below 0) up
@@ -94,12 +113,22 @@ mod tests {
         assert!(top > lo && lo < 5.0 && top > 5.0);
     }
 
+    const SIDES: Sides = Sides { here: "out-psi20", there: "out-base" };
+
     #[test]
     fn one_panel_per_pairing_two_to_a_row() {
         let p = pairing(&[pair(40.0, 10.0), pair(20.0, 60.0)]);
-        let c = picture(&[p.clone(), p.clone(), p]).unwrap();
+        let c = picture(&[p.clone(), p.clone(), p], SIDES).unwrap();
         assert_eq!((c.width, c.height), (2 * PANEL.0, 2 * PANEL.1));
-        assert!(picture(&[]).is_none());
-        assert!(picture(&[pairing(&[])]).is_none());
+        assert!(picture(&[], SIDES).is_none());
+        assert!(picture(&[pairing(&[])], SIDES).is_none());
+    }
+
+    #[test]
+    fn the_title_names_the_experiments_and_the_conditions_only_where_they_differ() {
+        let mut p = pairing(&[pair(40.0, 10.0)]);
+        assert_eq!(title(&p, SIDES), "out-psi20 convcao-a3-n4 (up) against out-base stay-a3-n4 (across)");
+        p.against = p.condition.clone();
+        assert_eq!(title(&p, SIDES), "convcao-a3-n4: out-psi20 (up) against out-base (across)");
     }
 }

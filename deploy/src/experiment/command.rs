@@ -197,7 +197,8 @@ fn compare(out: &Path, path: &Path, all: &[ConditionRuns], stored: &reuse::Store
     let json = serde_json::json!({ "against": path.display().to_string(), "pairings": paired, "unpaired": alone });
     std::fs::write(&file, serde_json::to_string_pretty(&json)? + "\n")
         .with_context(|| format!("cannot write {}", file.display()))?;
-    if let Some(picture) = against_plot::picture(&paired) {
+    let (here, there) = (dir_name(out), dir_name(path.parent().unwrap_or(path)));
+    if let Some(picture) = against_plot::picture(&paired, against_plot::Sides { here: &here, there: &there }) {
         let png = out.join("against.png");
         picture.save_png(&png).with_context(|| format!("cannot write {}", png.display()))?;
         println!("  seed by seed: {}", png.display());
@@ -210,6 +211,14 @@ fn compare(out: &Path, path: &Path, all: &[ConditionRuns], stored: &reuse::Store
         );
     }
     Ok(())
+}
+
+/// A directory's own name for a picture's title (`out-base`, not `/tmp/sw/out-base`; for `.` or the parent of a
+/// bare `j.csv`, the current directory's name), or the path as given where it has none (`/`).
+fn dir_name(dir: &Path) -> String {
+    let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    let full = std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_owned());
+    full.file_name().map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned())
 }
 
 /// Where an output directory records the conditions whose runs came from a `--reuse` file: they have no run
@@ -308,4 +317,20 @@ fn write_results(out: &Path, all: &[ConditionRuns], suite: bool, reuse_note: Opt
         write("REPORT.md", super::report_md::render(all, reuse_note))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_directory_is_named_by_its_last_component_even_when_given_as_dot_or_empty() {
+        assert_eq!(dir_name(Path::new("/no/such/out-base")), "out-base", "not there: named as given");
+        let here = std::env::current_dir().unwrap();
+        let own = here.file_name().unwrap().to_string_lossy().into_owned();
+        assert_eq!(dir_name(Path::new(".")), own);
+        // The parent of a bare `j.csv` is the empty path.
+        assert_eq!(dir_name(Path::new("j.csv").parent().unwrap()), own);
+        assert_eq!(dir_name(Path::new("/")), "/");
+    }
 }

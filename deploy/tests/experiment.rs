@@ -180,6 +180,7 @@ fn a_condition_is_compared_seed_by_seed_with_an_earlier_experiment() {
     // Against itself: every seed ties, the final J read back from j.csv is the run's own.
     let (ok, log) = fly(&convcao.join("j.csv"));
     assert!(ok && log.contains("higher on 0, lower on 0, median ratio 1.000, sign test p = 1.000"), "{log}");
+    assert!(log.contains("convcao-a1-n2 against its runs there: final J"), "one id named once: {log}");
     // Nothing to pair with (runs of another length): refused, after the results are written.
     let short = scratch("against-short");
     let (ok, _) = swarm(&[

@@ -43,12 +43,16 @@ pub struct SeedPair {
 
 impl std::fmt::Display for Pairing {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // The same id on both sides (a change against the default) is named once: the header names the file.
+        if self.condition == self.against {
+            write!(f, "{} against its runs there", self.condition)?;
+        } else {
+            write!(f, "{} against {}", self.condition, self.against)?;
+        }
         write!(
             f,
-            "{} against {}: final J {:.2} against {:.2} over {} paired seeds, higher on {}, lower on {}, median ratio \
-             {:.3}, sign test p = {}",
-            self.condition,
-            self.against,
+            ": final J {:.2} against {:.2} over {} paired seeds, higher on {}, lower on {}, median ratio {:.3}, sign \
+             test p = {}",
             self.mean_final_j,
             self.against_mean_final_j,
             self.pairs,
@@ -200,6 +204,11 @@ mod tests {
         assert!((p.mean_final_j - 41.0 / 3.0).abs() < 1e-12 && (p.against_mean_final_j - 10.0).abs() < 1e-12);
         assert!((p.median_ratio - 1.2).abs() < 1e-12);
         assert!((sign_test_p(2, 1) - p.sign_test_p).abs() < 1e-15 && p.sign_test_p == 1.0);
+        assert!(
+            p.to_string()
+                .starts_with("convcao-a3-n4 against its runs there: final J 13.67 against 10.00 over 3 paired"),
+            "{p}"
+        );
     }
 
     #[test]

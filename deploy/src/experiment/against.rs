@@ -41,6 +41,13 @@ pub struct SeedPair {
     pub against_final_j: f64,
 }
 
+impl SeedPair {
+    /// Whether this side won the seed (`Greater`), lost it or tied: what the sign test counts.
+    pub fn outcome(&self) -> std::cmp::Ordering {
+        self.final_j.partial_cmp(&self.against_final_j).unwrap_or(std::cmp::Ordering::Equal)
+    }
+}
+
 impl std::fmt::Display for Pairing {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         // The same id on both sides (a change against the default) is named once: the header names the file.
@@ -119,8 +126,8 @@ fn pair(c: &ConditionRuns, against: &str, stored: &Stored) -> Option<Pairing> {
     if seeds.is_empty() {
         return None;
     }
-    let better = seeds.iter().filter(|s| s.final_j > s.against_final_j).count();
-    let worse = seeds.iter().filter(|s| s.final_j < s.against_final_j).count();
+    let count = |side| seeds.iter().filter(|s| s.outcome() == side).count();
+    let (better, worse) = (count(std::cmp::Ordering::Greater), count(std::cmp::Ordering::Less));
     Some(Pairing {
         condition: c.condition.id(),
         against: against.to_owned(),

@@ -65,7 +65,7 @@ fn axes(seeds: &[SeedPair]) -> (f64, f64) {
 }
 
 fn colour(s: &SeedPair) -> [u8; 3] {
-    match s.final_j.total_cmp(&s.against_final_j) {
+    match s.outcome() {
         std::cmp::Ordering::Greater => HIGHER,
         std::cmp::Ordering::Less => LOWER,
         std::cmp::Ordering::Equal => TIE,

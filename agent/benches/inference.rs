@@ -5,8 +5,8 @@
 
 use convcao_agent::detect::{Detector, DetectorConfig, OnnxDetector};
 use convcao_proto::{MonitorPose, UavId};
-use convcao_sim::camera::CameraSpec;
-use convcao_sim::world::World;
+use convcao_sim_server::camera::CameraSpec;
+use convcao_sim_server::world::World;
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 

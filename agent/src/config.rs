@@ -4,8 +4,8 @@
 use crate::detect::DetectorConfig;
 use crate::detect::localise::LocaliseConfig;
 use crate::{CaoParams, ConstraintConfig};
-use convcao_proto::config::{Common, ConfigError, field_error};
-use convcao_proto::process::RunFile;
+use convcao_process::RunFile;
+use convcao_process::config::{Common, ConfigError, field_error};
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -42,7 +42,7 @@ impl RunFile for AgentFile {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use convcao_proto::config::parse;
+    use convcao_process::config::parse;
 
     #[test]
     fn every_section_is_checked_with_its_field_named() {

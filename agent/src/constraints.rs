@@ -26,8 +26,8 @@ impl Default for ConstraintConfig {
 
 impl ConstraintConfig {
     /// The `[constraints]` section's checks; the error names the field.
-    pub fn validate(&self) -> Result<(), convcao_proto::config::ConfigError> {
-        use convcao_proto::config::check_range;
+    pub fn validate(&self) -> Result<(), convcao_process::config::ConfigError> {
+        use convcao_process::config::check_range;
         check_range("constraints.area_margin_m", self.area_margin_m, 0.0, 1000.0)?;
         check_range("constraints.obstacle_clearance_m", self.obstacle_clearance_m, 0.0, 100.0)?;
         check_range("constraints.min_separation_m", self.min_separation_m, 0.0, 1000.0)

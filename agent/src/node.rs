@@ -92,9 +92,9 @@ struct Open {
 pub enum Steering {
     /// Algorithm 2: the estimator's best candidate.
     #[default]
-    Estimator,
+    ConvCao,
     /// The random-walk baseline: a uniformly chosen valid candidate, drawn the same way.
-    Uniform,
+    RandomWalk,
     /// The stay baseline: the UAV holds its start pose.
     Stay,
 }
@@ -255,11 +255,6 @@ impl<D: Detector> AgentNode<D> {
         true
     }
 
-    /// Whether the open step has its Δ.
-    pub fn has_delta(&self) -> bool {
-        self.open.as_ref().is_some_and(|o| o.delta.is_some())
-    }
-
     /// Step 3: the command x_i(k+1) and the step's log line; the pose is held when Δ(k) did not come.
     /// `None` when no step is open.
     pub fn decide(&mut self) -> Option<(PoseCommand, StepLine)> {
@@ -270,8 +265,8 @@ impl<D: Detector> AgentNode<D> {
                 self.cao.observe_swarm(open.signal);
                 let constraints = self.surroundings.at(open.altitude);
                 let decision = match self.steering {
-                    Steering::Estimator => self.cao.decide(open.pose, &constraints),
-                    Steering::Uniform => self.cao.decide_uniformly(open.pose, &constraints),
+                    Steering::ConvCao => self.cao.decide(open.pose, &constraints),
+                    Steering::RandomWalk => self.cao.decide_uniformly(open.pose, &constraints),
                     Steering::Stay => crate::Decision {
                         target: open.pose,
                         held: true,

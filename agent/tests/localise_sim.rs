@@ -4,10 +4,10 @@
 use convcao_agent::detect::BoxDetection;
 use convcao_agent::detect::localise::{LocaliseConfig, localise};
 use convcao_proto::{MonitorPose, Point3, UavId};
-use convcao_sim::camera::CameraSpec;
-use convcao_sim::dataset::sample_pose;
-use convcao_sim::truth;
-use convcao_sim::world::World;
+use convcao_sim_server::camera::CameraSpec;
+use convcao_sim_server::dataset::sample_pose;
+use convcao_sim_server::truth;
+use convcao_sim_server::world::World;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -51,7 +51,7 @@ fn localisation_error_within_40_m_has_a_median_below_half_a_metre() {
 fn a_box_without_depth_is_dropped_with_its_confidence() {
     let spec = CameraSpec::default();
     let k = spec.intrinsics();
-    let camera = convcao_sim::camera::Camera::new(spec, Point3::new(0.0, 0.0, 14.0), 0.0);
+    let camera = convcao_sim_server::camera::Camera::new(spec, Point3::new(0.0, 0.0, 14.0), 0.0);
     let mut depth = vec![20.0f32; 320 * 240];
     for v in 0..120 {
         for u in 0..160 {

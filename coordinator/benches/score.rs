@@ -3,10 +3,10 @@
 //!
 //! `cargo bench -p convcao-coordinator --bench score`
 
-use convcao_coordinator::score::{ScoreConfig, UavDetections, score};
-use convcao_coordinator::{ContributionConfig, UavStep, contributions};
 use convcao_proto::messages::Detection;
 use convcao_proto::{ClassId, MonitorPose, Point3, UavId};
+use convcao_score::{ContributionConfig, UavStep, contributions};
+use convcao_score::{ScoreConfig, UavDetections, score};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

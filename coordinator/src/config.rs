@@ -1,10 +1,10 @@
 //! The coordinator's view of the run's TOML file: the shared sections and `[coordinator]`, checked at start-up
 //! with the field named (a radius or an ε out of range would otherwise fail every step, or make Δ NaN).
 
-use crate::counterfactual::{ContributionConfig, DeltaMode};
 use crate::runlog::RunLogSection;
-use convcao_proto::config::{Common, ConfigError, check_range};
-use convcao_proto::process::RunFile;
+use convcao_process::RunFile;
+use convcao_process::config::{Common, ConfigError, check_range};
+use convcao_score::{ContributionConfig, DeltaMode};
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -16,17 +16,15 @@ pub struct CoordinatorFile {
     pub runlog: RunLogSection,
 }
 
-impl ContributionConfig {
-    /// The `[coordinator]` section's checks.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        check_range("coordinator.score.match_radius_m", self.score.match_radius_m, 0.01, 100.0)?;
-        if let DeltaMode::NormDivided { yaw_weight_m_per_rad, epsilon } = self.delta {
-            check_range("coordinator.delta.yaw_weight_m_per_rad", yaw_weight_m_per_rad, 0.0, 1e4)?;
-            // ε = 0 divides a zero step by zero.
-            check_range("coordinator.delta.epsilon", epsilon, 1e-6, 1e3)?;
-        }
-        Ok(())
+/// The `[coordinator]` section's checks.
+pub fn validate_contribution(c: &ContributionConfig) -> Result<(), ConfigError> {
+    check_range("coordinator.score.match_radius_m", c.score.match_radius_m, 0.01, 100.0)?;
+    if let DeltaMode::NormDivided { yaw_weight_m_per_rad, epsilon } = c.delta {
+        check_range("coordinator.delta.yaw_weight_m_per_rad", yaw_weight_m_per_rad, 0.0, 1e4)?;
+        // ε = 0 divides a zero step by zero.
+        check_range("coordinator.delta.epsilon", epsilon, 1e-6, 1e3)?;
     }
+    Ok(())
 }
 
 impl RunFile for CoordinatorFile {
@@ -36,7 +34,7 @@ impl RunFile for CoordinatorFile {
 
     fn validate(&self) -> Result<(), ConfigError> {
         self.common.validate()?;
-        self.coordinator.validate()?;
+        validate_contribution(&self.coordinator)?;
         self.runlog.validate()
     }
 }
@@ -44,7 +42,7 @@ impl RunFile for CoordinatorFile {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use convcao_proto::config::parse;
+    use convcao_process::config::parse;
 
     #[test]
     fn bad_values_are_refused_with_the_field_named() {

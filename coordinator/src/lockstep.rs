@@ -13,13 +13,12 @@
 //! that step's detections as the previous ones. A restarted sim-server (its ticks count from 0 again, in a new
 //! world) starts the scoring afresh; the first step after it is marked.
 
-use crate::counterfactual::{ContributionConfig, UavStep, contributions};
 use crate::runlog::{StepRecord, UavRecord};
-use crate::score::ScoreError;
+use convcao_process::Membership;
 use convcao_proto::keys::Keys;
 use convcao_proto::messages::{Contribution, DetectionReport, StepContributions, Tick};
-use convcao_proto::process::Membership;
 use convcao_proto::{Message, Refusals, UavId};
+use convcao_score::{ContributionConfig, ScoreError};
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
@@ -248,7 +247,7 @@ impl Lockstep {
                 found: r.detections,
             })
             .collect();
-        let (j, unique_objects, detections, uavs) = score_uavs(uavs, &self.previous, &self.contribution)?;
+        let (scored, uavs) = UavRecord::score(uavs, &self.previous, &self.contribution)?;
         let compute_ms = started.elapsed().as_secs_f64() * 1e3;
         let joined: Vec<UavId> = members.difference(&self.members).copied().collect();
         let left: Vec<UavId> = self.members.difference(&members).copied().collect();
@@ -258,9 +257,9 @@ impl Lockstep {
         let record = StepRecord {
             run_id: self.run_id.clone(),
             step,
-            j,
-            unique_objects,
-            detections,
+            j: scored.j,
+            unique_objects: scored.unique_objects,
+            detections: scored.detections,
             members: members.iter().copied().collect(),
             joined,
             left,
@@ -297,27 +296,6 @@ fn densest_cell(report: &DetectionReport, cell: f64) -> usize {
         *counts.entry((d.class.0, at.0, at.1)).or_default() += 1;
     }
     counts.into_values().max().unwrap_or(0)
-}
-
-/// Algorithm 1 over one step's measurements `now` (sorted by UAV) and the previous step's: J(k), the unique
-/// objects, the detections, and `now` with every Δ_i(k) and own score filled in. The replay of a run log
-/// calls the same function.
-pub fn score_uavs(
-    mut now: Vec<UavRecord>,
-    previous: &[UavRecord],
-    config: &ContributionConfig,
-) -> Result<(f64, usize, usize, Vec<UavRecord>), ScoreError> {
-    let current: Vec<UavStep<'_>> = now.iter().map(UavRecord::as_step).collect();
-    let before: Vec<UavStep<'_>> = previous.iter().map(UavRecord::as_step).collect();
-    let scored = contributions(&current, &before, config)?;
-    let report = scored.report;
-    for (u, c) in now.iter_mut().zip(&scored.contributions) {
-        debug_assert_eq!(u.uav, c.uav);
-        u.delta = c.delta;
-        u.marginal = c.marginal;
-        u.own_score = report.own_scores.iter().find(|(id, _)| *id == u.uav).map_or(0.0, |(_, s)| *s);
-    }
-    Ok((report.j, report.unique_objects, report.detections, now))
 }
 
 #[cfg(test)]

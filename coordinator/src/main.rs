@@ -5,8 +5,8 @@ use anyhow::Context;
 use clap::Parser;
 use convcao_coordinator::CoordinatorFile;
 use convcao_coordinator::service::{self, CoordinatorConfig};
+use convcao_process::{RunFileArgs, main_with, open_session, runtime};
 use convcao_proto::keys::RunName;
-use convcao_proto::process::{RunFileArgs, main_with, open_session, runtime};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -44,8 +44,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         contribution: file.coordinator,
     };
     runtime(1)?.block_on(async {
-        let session = open_session(&file.common.zenoh, convcao_proto::security::Identity::Coordinator).await?;
-        let result = service::run(&session, config, convcao_proto::net::shutdown_signal()).await;
+        let session = open_session(&file.common.zenoh, convcao_process::security::Identity::Coordinator).await?;
+        let result = service::run(&session, config, convcao_process::net::shutdown_signal()).await;
         let _ = session.close().await;
         result.context("the coordinator stopped")
     })

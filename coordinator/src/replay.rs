@@ -1,12 +1,10 @@
 //! Replaying a run log: every step's J and Δ recomputed from the detections the log holds, with the same
-//! [`score_uavs`] the coordinator ran, and compared bit for bit with what was logged. A match shows that the
+//! [`UavRecord::score`] the coordinator ran, and compared bit for bit with what was logged. A match shows that the
 //! log is a complete record of the run's scoring; a mismatch names the step and the value.
 
-use crate::counterfactual::ContributionConfig;
-use crate::lockstep::score_uavs;
-use crate::runlog::StepRecord;
-use crate::score::ScoreError;
+use crate::runlog::{StepRecord, UavRecord};
 use convcao_proto::UavId;
+use convcao_score::{ContributionConfig, ScoreError};
 
 /// A value that differs between the log and its replay.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,12 +34,13 @@ impl ReplayReport {
 /// Replays `records` (one run log, in order) with the run's `[coordinator]` configuration.
 pub fn replay(records: &[StepRecord], config: &ContributionConfig) -> Result<ReplayReport, ScoreError> {
     let mut report = ReplayReport::default();
-    let mut previous: &[crate::runlog::UavRecord] = &[];
+    let mut previous: &[UavRecord] = &[];
     for record in records {
         if record.sim_restarted {
             previous = &[]; // a new world: the coordinator started afresh
         }
-        let (j, unique, _, uavs) = score_uavs(record.uavs.clone(), previous, config)?;
+        let (scored, uavs) = UavRecord::score(record.uavs.clone(), previous, config)?;
+        let (j, unique) = (scored.j, scored.unique_objects);
         let mut differ = |what: String, logged: String, replayed: String| {
             if logged != replayed {
                 report.mismatches.push(Mismatch { step: record.step, what, logged, replayed });
@@ -69,7 +68,6 @@ pub fn replay(records: &[StepRecord], config: &ContributionConfig) -> Result<Rep
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::runlog::UavRecord;
     use convcao_proto::messages::Detection;
     use convcao_proto::{ClassId, MonitorPose, Point3};
 
@@ -95,14 +93,14 @@ mod tests {
             .iter()
             .enumerate()
             .map(|(k, now)| {
-                let (j, unique_objects, detections, uavs) = score_uavs(now.clone(), &previous, config).unwrap();
+                let (scored, uavs) = UavRecord::score(now.clone(), &previous, config).unwrap();
                 previous = uavs.clone();
                 StepRecord {
                     run_id: "replayed".into(),
                     step: k as u64,
-                    j,
-                    unique_objects,
-                    detections,
+                    j: scored.j,
+                    unique_objects: scored.unique_objects,
+                    detections: scored.detections,
                     members: uavs.iter().map(|u| u.uav).collect(),
                     joined: vec![],
                     left: vec![],

@@ -33,8 +33,26 @@ pub struct UavRecord {
 
 impl UavRecord {
     /// The UAV's measurement as Algorithm 1 takes it.
-    pub fn as_step(&self) -> crate::UavStep<'_> {
-        crate::UavStep { uav: self.uav, pose: self.pose, detections: &self.found }
+    pub fn as_step(&self) -> convcao_score::UavStep<'_> {
+        convcao_score::UavStep { uav: self.uav, pose: self.pose, detections: &self.found }
+    }
+
+    /// Scores one step's records `now` (sorted by UAV) against the previous step's (Algorithm 1,
+    /// [`convcao_score::score_step`]) and writes each UAV's Δ_i, m_i and own score into its record. The
+    /// coordinator's lockstep and the replay of a log both score through here.
+    pub fn score(
+        mut now: Vec<UavRecord>,
+        previous: &[UavRecord],
+        config: &convcao_score::ContributionConfig,
+    ) -> Result<(convcao_score::ScoredStep, Vec<UavRecord>), convcao_score::ScoreError> {
+        let current: Vec<_> = now.iter().map(UavRecord::as_step).collect();
+        let before: Vec<_> = previous.iter().map(UavRecord::as_step).collect();
+        let scored = convcao_score::score_step(&current, &before, config)?;
+        for (record, score) in now.iter_mut().zip(&scored.uavs) {
+            debug_assert_eq!(record.uav, score.uav);
+            (record.delta, record.marginal, record.own_score) = (score.delta, score.marginal, score.own_score);
+        }
+        Ok((scored, now))
     }
 }
 
@@ -123,10 +141,10 @@ impl Default for RunLogSection {
 }
 
 impl RunLogSection {
-    pub fn validate(&self) -> Result<(), convcao_proto::config::ConfigError> {
+    pub fn validate(&self) -> Result<(), convcao_process::config::ConfigError> {
         if self.sync_every_steps > 100_000 {
             let reason = format!("{} is outside 0..=100000", self.sync_every_steps);
-            return Err(convcao_proto::config::field_error("runlog.sync_every_steps", reason));
+            return Err(convcao_process::config::field_error("runlog.sync_every_steps", reason));
         }
         Ok(())
     }

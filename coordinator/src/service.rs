@@ -1,13 +1,13 @@
 //! The coordinator on Zenoh: the [`Lockstep`] state machine fed from a bounded inbox (ticks, detection
 //! reports, agents' liveliness), each scored step appended to the run log before its Δ is published.
 
-use crate::counterfactual::ContributionConfig;
 use crate::lockstep::{Lockstep, Scored};
 use crate::runlog::{RunLog, RunLogError, RunLogSection, ScoredTimes, run_id_for};
+use convcao_process::{Inbox, forward_liveliness, forward_samples, wall_clock_us};
 use convcao_proto::keys::{Keys, Role, RunName};
 use convcao_proto::messages::DetectionReport;
-use convcao_proto::process::{Inbox, forward_liveliness, forward_samples, wall_clock_us};
 use convcao_proto::{Message, UavId, encode};
+use convcao_score::ContributionConfig;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -123,7 +123,7 @@ pub fn fresh_run_id(run: &RunName) -> String {
 
 /// Logs a scored step (with when its reports came, taken from `arrivals`), then publishes its Δ.
 async fn finish(
-    scored: Result<Option<Scored>, crate::score::ScoreError>,
+    scored: Result<Option<Scored>, convcao_score::ScoreError>,
     arrivals: &mut BTreeMap<(UavId, u64), u64>,
     log: &mut RunLog,
     session: &zenoh::Session,
@@ -145,7 +145,7 @@ async fn finish(
     // What is kept is bounded like the reports themselves: only the next steps' (a restarted sim counts from 0).
     arrivals.retain(|&(_, step), _| step > record.step && step <= record.step + 1 + crate::lockstep::AHEAD_STEPS);
     log.append(&record)?;
-    convcao_proto::net::publish(session, keys.contributions(), message)
+    convcao_process::net::publish(session, keys.contributions(), message)
         .await
         .map_err(|e| CoordinatorError::Zenoh(e.to_string()))
 }

@@ -1,16 +1,39 @@
 #!/usr/bin/env bash
-# The whole test suite, from a fresh clone: unit, property, integration and end-to-end tests, the benches in
-# test mode (each run once, so they cannot rot) and the doc tests. Needs the Rust toolchain and python3 with pip
-# (for the ONNX Runtime wheel and the Rerun SDK, fetched once from PyPI into target/).
+# The whole test suite, from a fresh clone (what CI runs): the format check, clippy's lints on every target,
+# the unit, property, integration and end-to-end tests, the benches in test mode (each run once, so they cannot
+# rot), the doc tests and, as root, the four-host namespace test. Needs the Rust toolchain (with rustfmt and
+# clippy, as rustup installs it) and python3 with pip (for the ONNX Runtime wheel and the Rerun SDK, fetched once
+# from PyPI into target/).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 
 command -v cargo >/dev/null || { echo "cargo not found: install Rust (https://rustup.rs) first" >&2; exit 1; }
+step() { printf '\n== %s (%s)\n' "$1" "$(date +%T)"; }
 
+step "format"
+cargo fmt --all --check
+
+step "set-up: ONNX Runtime and the Rerun SDK"
 bash deploy/scripts/setup-onnxruntime.sh >/dev/null
 # The Rerun SDK for Python, with which the viewer's test reads a recording back (target/rerun-sdk).
 bash deploy/scripts/setup-rerun.sh >/dev/null
+
+# Clippy's lints run inside the test build: clippy-driver compiles the workspace's crates, as `cargo clippy
+# --workspace --all-targets -- -D warnings` would check them, so they are compiled once, not twice (a separate
+# `cargo clippy` checks every dependency again).
+step "build with clippy's lints (-D warnings)"
+clippy_driver="$(rustc --print sysroot)/bin/clippy-driver"
+[[ -x "$clippy_driver" ]] || { echo "clippy-driver not found: rustup component add clippy" >&2; exit 1; }
+export RUSTC_WORKSPACE_WRAPPER="$clippy_driver"
+# cargo clippy passes `-- -D warnings` to clippy-driver this way.
+export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
+cargo test --workspace --all-targets --no-run
+
+step "tests"
 cargo test --workspace --all-targets
 cargo test --workspace --doc
+
 # The swarm across four network namespaces with a partition and its heal (root only; skips elsewhere).
+step "four hosts in network namespaces"
 bash deploy/netns-test.sh
+step "done"

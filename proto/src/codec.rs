@@ -122,8 +122,3 @@ pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, DecodeError> {
     message.validate()?;
     Ok(message)
 }
-
-/// Reads the kind byte of a payload without decoding it, for routing and counting.
-pub fn peek_kind(bytes: &[u8]) -> Option<u8> {
-    (bytes.len() >= HEADER_LEN && bytes[0..2] == MAGIC).then(|| bytes[4])
-}

@@ -25,12 +25,3 @@ pub use codec::{DecodeError, Message, MessageKind, PROTOCOL_VERSION, decode, enc
 pub use geometry::{MonitorPose, Point3, UavId, wrap_angle};
 pub use refusals::Refusals;
 pub use validate::{Validate, ValidationError};
-
-#[cfg(feature = "config")]
-pub mod config;
-#[cfg(feature = "net")]
-pub mod net;
-#[cfg(feature = "process")]
-pub mod process;
-#[cfg(feature = "net")]
-pub mod security;

@@ -1,13 +1,13 @@
 //! One frame at the busiest view of area #1 (most solids in the frustum among a grid of poses), at 320×240 and
 //! at 1024×1024, single thread.
 //!
-//! `cargo bench -p convcao-sim --bench render`
+//! `cargo bench -p convcao-sim-server --bench render`
 
 use convcao_proto::{MonitorPose, Point3};
-use convcao_sim::camera::{Camera, CameraSpec};
-use convcao_sim::render::{SolidIndex, View, render, visible_solids};
-use convcao_sim::solid::Solid;
-use convcao_sim::world::World;
+use convcao_sim_server::camera::{Camera, CameraSpec};
+use convcao_sim_server::render::{SolidIndex, View, render, visible_solids};
+use convcao_sim_server::solid::Solid;
+use convcao_sim_server::world::World;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 

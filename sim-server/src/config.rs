@@ -3,8 +3,8 @@
 
 use crate::camera::CameraSpec;
 use crate::lockstep::WorldSection;
-use convcao_proto::config::{Common, ConfigError, field_error};
-use convcao_proto::process::RunFile;
+use convcao_process::RunFile;
+use convcao_process::config::{Common, ConfigError, field_error};
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -31,7 +31,7 @@ impl RunFile for SimFile {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use convcao_proto::config::parse;
+    use convcao_process::config::parse;
 
     #[test]
     fn bad_values_are_refused_with_the_field_named() {

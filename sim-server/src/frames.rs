@@ -7,7 +7,7 @@
 
 use crate::lockstep::Lockstep;
 use crate::traffic::Object;
-use convcao_proto::process::{thread_cpu_ms, wall_clock_us};
+use convcao_process::{thread_cpu_ms, wall_clock_us};
 use convcao_proto::{UavId, encode};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;

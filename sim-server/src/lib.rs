@@ -6,7 +6,7 @@
 //! - [`camera`], [`render`], [`solid`]: pinhole cameras and the CPU rasteriser (RGB, depth, object ids);
 //! - [`truth`]: ground truth for evaluation only; [`census`]: the objects of interest per area; [`map`], [`image_io`]: pictures;
 //! - [`lockstep`]: the simulator's side of the swarm's lockstep, as a state machine (no Zenoh);
-//!   [`server`] runs it on Zenoh; [`config`]: its sections of the run's file.
+//!   [`service`] runs it on Zenoh; [`config`]: its sections of the run's file.
 
 pub mod camera;
 pub mod census;
@@ -21,7 +21,7 @@ pub mod lockstep;
 pub mod map;
 pub mod objects;
 pub mod render;
-pub mod server;
+pub mod service;
 pub mod solid;
 pub mod traffic;
 pub mod truth;

@@ -14,9 +14,9 @@ use crate::camera::CameraSpec;
 use crate::dataset::sample_pose;
 use crate::truth;
 use crate::world::World;
+use convcao_process::Membership;
 use convcao_proto::keys::Keys;
 use convcao_proto::messages::{DespawnRequest, GroundTruth, PoseCommand, SensorFrame, SpawnRequest, Tick, UavState};
-use convcao_proto::process::Membership;
 use convcao_proto::{Message, MonitorPose, OperationalArea, Refusals, UavId};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -40,15 +40,15 @@ pub struct WorldSection {
 
 impl WorldSection {
     /// The `[sim]` section's checks.
-    pub fn validate(&self) -> Result<(), convcao_proto::config::ConfigError> {
+    pub fn validate(&self) -> Result<(), convcao_process::config::ConfigError> {
         if self.step_period_ms > 60_000 {
-            return Err(convcao_proto::config::field_error(
+            return Err(convcao_process::config::field_error(
                 "sim.step_period_ms",
                 format!("{} is outside 0..=60000", self.step_period_ms),
             ));
         }
         if self.warmup_steps > 100_000 {
-            return Err(convcao_proto::config::field_error(
+            return Err(convcao_process::config::field_error(
                 "sim.warmup_steps",
                 format!("{} is outside 0..=100000", self.warmup_steps),
             ));

@@ -1,9 +1,9 @@
 //! The sim-server process over real Zenoh on loopback: it spawns a UAV, serves its frame and state, refuses
 //! bad commands with a reason and a count, and steps only when the live UAV has commanded.
 
+use convcao_process::net::{Mode, NetConfig};
 use convcao_proto::keys::{Keys, Role, RunName};
 use convcao_proto::messages::{PoseCommand, SensorFrame, SpawnRequest, Tick, UavState};
-use convcao_proto::net::{Mode, NetConfig};
 use convcao_proto::{MonitorPose, PROTOCOL_VERSION, UavId, decode, encode};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;

@@ -4,16 +4,59 @@
 //! The binaries are those cargo built beside the test executable.
 
 use convcao_coordinator::runlog::{RunLog, StepRecord};
-use convcao_deploy::swarm::config::SwarmFile;
-use convcao_deploy::swarm::observer::{Observer, StepSeen};
-use convcao_deploy::swarm::process::{Binaries, Processes};
+use convcao_launcher::observer::{Observer, StepSeen};
+use convcao_launcher::process::{Binaries, Processes};
+use convcao_process::security::Identity;
 use convcao_proto::keys::{Keys, RunName};
-use convcao_proto::security::Identity;
+use convcao_run_file::SwarmFile;
 use std::path::PathBuf;
 
 /// Agents a test run has certificates for.
 pub const TEST_AGENTS: u32 = 16;
 use std::time::{Duration, Instant};
+
+/// The end-to-end tests run in one binary, whose test threads would otherwise fly several swarms at once on a
+/// 2-core host and turn its timing into flakiness: every test that runs processes holds a turn for its duration
+/// ([`take_turn`]), so they take turns as they did in binaries of their own. A test may hold several (two swarms
+/// at once, say): turns are counted per test thread. The guard is `Send`, so it can be held across `.await`.
+pub struct Turn(());
+
+/// The thread whose test holds the turn, and how many guards it holds.
+static HOLDER: std::sync::Mutex<Option<(std::thread::ThreadId, usize)>> = std::sync::Mutex::new(None);
+static FREED: std::sync::Condvar = std::sync::Condvar::new();
+
+/// Waits for this test's turn to run processes.
+pub fn take_turn() -> Turn {
+    let me = std::thread::current().id();
+    // A test that panicked while holding its turn still frees it (Drop), so a poisoned lock holds a valid state.
+    let mut holder = HOLDER.lock().unwrap_or_else(|e| e.into_inner());
+    loop {
+        match *holder {
+            None => {
+                *holder = Some((me, 1));
+                return Turn(());
+            }
+            Some((id, ref mut n)) if id == me => {
+                *n += 1;
+                return Turn(());
+            }
+            Some(_) => holder = FREED.wait(holder).unwrap_or_else(|e| e.into_inner()),
+        }
+    }
+}
+
+impl Drop for Turn {
+    fn drop(&mut self) {
+        let mut holder = HOLDER.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, n)) = holder.as_mut() {
+            *n -= 1;
+            if *n == 0 {
+                *holder = None;
+                FREED.notify_all();
+            }
+        }
+    }
+}
 
 pub struct TestSwarm {
     pub dir: PathBuf,
@@ -21,6 +64,7 @@ pub struct TestSwarm {
     pub keys: Keys,
     pub procs: Processes,
     pub observer: Observer,
+    _turn: Turn,
 }
 
 impl TestSwarm {
@@ -28,6 +72,7 @@ impl TestSwarm {
     /// Secured like `swarm run`: certificates for the launcher, the sim, the coordinator and agents 0..16, unless
     /// `tweak` sets a `tcp/` router (only the scheme is taken from it).
     pub async fn new(name: &str, tweak: impl FnOnce(&mut SwarmFile)) -> Self {
+        let turn = take_turn();
         let dir = std::env::temp_dir().join(format!("convcao-e2e-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
@@ -37,7 +82,7 @@ impl TestSwarm {
         let scheme = if file.zenoh.router.starts_with("tcp/") { "tcp" } else { "tls" };
         if scheme == "tls" && file.zenoh.certs.is_none() {
             let certs = dir.join("certs");
-            convcao_deploy::certs::issue(&certs, name, &Identity::of_run(TEST_AGENTS), &[]).expect("certificates");
+            convcao_launcher::certs::issue(&certs, name, &Identity::of_run(TEST_AGENTS), &[]).expect("certificates");
             file.zenoh.certs = Some(certs);
         }
         let keys = Keys::new(&RunName::new(name).unwrap());
@@ -70,7 +115,7 @@ impl TestSwarm {
             }
         }
         let procs = Processes::new(bins, &dir, &config).unwrap();
-        Self { dir, file, keys, procs, observer }
+        Self { dir, file, keys, procs, observer, _turn: turn }
     }
 
     /// Starts the sim-server, the coordinator and agents `0..agents`.
@@ -112,6 +157,37 @@ impl TestSwarm {
     }
 }
 
+/// A program of the workspace (`swarm`, `agent`, `convcao-view`, …) as `cargo test --workspace` built it, beside
+/// the test executable; a panic when it is missing or older than its sources.
+pub fn binary(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("the test executable");
+    // Test executables live in `target/<profile>/deps`, the programs one directory up.
+    let dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>");
+    let path = dir.join(name);
+    assert!(path.is_file(), "{} is missing: build the workspace first (`cargo test --workspace` does)", path.display());
+    if let Some(source) = stale_source(&path) {
+        panic!(
+            "{} is older than {}: build it first (`cargo build --workspace --bins`)",
+            path.display(),
+            source.display()
+        );
+    }
+    path
+}
+
+/// The repository's root.
+pub fn repo() -> PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// A fresh scratch directory of one test.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("convcao-e2e-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
 /// A TCP port on loopback that nothing listens on now.
 pub fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).expect("a free port").port()
@@ -138,7 +214,23 @@ pub fn stale_source(binary: &std::path::Path) -> Option<PathBuf> {
 
 #[cfg(test)]
 mod tests {
-    use super::stale_source;
+    use super::{stale_source, take_turn};
+
+    #[test]
+    fn a_test_may_hold_several_turns_and_others_wait_until_it_frees_them_all() {
+        let first = take_turn();
+        let second = take_turn();
+        let (tx, rx) = std::sync::mpsc::channel();
+        let other = std::thread::spawn(move || {
+            let _turn = take_turn();
+            tx.send(()).unwrap();
+        });
+        drop(first);
+        assert!(rx.recv_timeout(std::time::Duration::from_millis(200)).is_err(), "one turn still held");
+        drop(second);
+        rx.recv_timeout(std::time::Duration::from_secs(5)).expect("the other test's turn");
+        other.join().unwrap();
+    }
     use std::time::{Duration, SystemTime};
 
     #[test]

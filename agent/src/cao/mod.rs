@@ -143,7 +143,7 @@ impl CaoParams {
         }
     }
 
-    /// What the authors' code does (see `shared/reference/original-code-notes.md` §5): 70 candidates,
+    /// What the authors' published code does (docs/ALGORITHM.md, *What the authors' code does*): 70 candidates,
     /// radius-uniform offsets, yaw within ±5°·α, α = linspace(1, 0.1, steps), raw unnormalised features,
     /// raw yaw, unregularised minimum-norm least squares. (Δ undivided is the coordinator's side.)
     pub fn authors_code(steps: u64) -> Self {

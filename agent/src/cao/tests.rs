@@ -130,11 +130,11 @@ fn bad_parameters_name_the_field() {
 
 #[test]
 fn ridge_selection_reads_from_a_file_and_refuses_unknown_names() {
-    let p: CaoParams = convcao_proto::config::parse("ridge_selection = \"gcv\"\n").unwrap();
+    let p: CaoParams = convcao_process::config::parse("ridge_selection = \"gcv\"\n").unwrap();
     assert_eq!(p.ridge_selection, RidgeSelection::Gcv);
     assert_eq!(CaoParams::default().ridge_selection, RidgeSelection::Gcv);
     assert_eq!(CaoParams::paper().ridge_selection, RidgeSelection::Fixed);
-    let e = convcao_proto::config::parse::<CaoParams>("ridge_selection = \"loo\"\n").unwrap_err();
+    let e = convcao_process::config::parse::<CaoParams>("ridge_selection = \"loo\"\n").unwrap_err();
     assert!(e.contains("ridge_selection") || e.contains("loo"), "{e}");
 }
 

@@ -34,8 +34,8 @@ impl Default for LocaliseConfig {
 
 impl LocaliseConfig {
     /// The `[localise]` section's checks; the error names the field.
-    pub fn validate(&self) -> Result<(), convcao_proto::config::ConfigError> {
-        use convcao_proto::config::{check_range, field_error};
+    pub fn validate(&self) -> Result<(), convcao_process::config::ConfigError> {
+        use convcao_process::config::{check_range, field_error};
         check_range("localise.inner", self.inner as f64, 0.01, 0.5)?;
         check_range("localise.max_spread_m", self.max_spread_m, 0.01, 1000.0)?;
         check_range("localise.max_range_m", self.max_range_m, 0.1, 10_000.0)?;

@@ -16,13 +16,13 @@ use crate::scene::{self, TIMELINE};
 use crate::sink::{self, SinkArgs};
 use crate::world::{ViewArgs, Views};
 use anyhow::Context;
-use convcao_coordinator::score::{Scene, UavDetections};
-use convcao_deploy::swarm::config::SwarmFile;
+use convcao_process::net::NetConfig;
+use convcao_process::security::Identity;
 use convcao_proto::keys::{Keys, RunName};
 use convcao_proto::messages::{DetectionReport, StepContributions};
-use convcao_proto::net::NetConfig;
-use convcao_proto::security::Identity;
 use convcao_proto::{Refusals, UavId};
+use convcao_run_file::SwarmFile;
+use convcao_score::{Scene, UavDetections};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -70,10 +70,10 @@ pub fn live(args: &LiveArgs) -> anyhow::Result<()> {
         .common()
         .operational_area()
         .unwrap_or_else(|| convcao_proto::paper_areas()[file.run.area as usize - 1].clone());
-    scene::log_city(&rec, &convcao_sim::city::City::generate(file.run.seed), &area)?;
+    scene::log_city(&rec, &convcao_sim_server::city::City::generate(file.run.seed), &area)?;
     let keys = Keys::new(&RunName::new(&file.run.name)?);
     let dropped = Arc::new(AtomicU64::new(0));
-    let outcome = convcao_proto::process::runtime(1)?.block_on(async {
+    let outcome = convcao_process::runtime(1)?.block_on(async {
         let session = NetConfig::client_of(&file.common().zenoh, Identity::Viewer)
             .open()
             .await
@@ -100,7 +100,7 @@ pub fn live(args: &LiveArgs) -> anyhow::Result<()> {
             subscribe(&session, keys.detections_all(), Message::Report).await?,
         ];
         drop(tx);
-        let stop = convcao_proto::net::shutdown_signal();
+        let stop = convcao_process::net::shutdown_signal();
         tokio::pin!(stop);
         let mut view = LiveView::default();
         let mut frames = Views::new(&file, &args.views)?;
@@ -182,7 +182,7 @@ impl LiveView {
         let mut scored = Vec::new();
         for u in &c.contributions {
             let report = reports.get(&u.uav);
-            let altitude = report.map_or(convcao_sim::world::altitude_of_slot(u.uav.0), |r| r.altitude);
+            let altitude = report.map_or(convcao_sim_server::world::altitude_of_slot(u.uav.0), |r| r.altitude);
             let camera = camera_of(file, u.pose, altitude);
             scene::log_camera(rec, u.uav, &camera.pose(), &camera.k)?;
             if let Some(r) = report {

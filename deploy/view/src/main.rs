@@ -38,7 +38,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    convcao_proto::process::main_with("convcao-view", "info,zenoh=warn,ort=warn,re_=warn", || match &cli.command {
+    convcao_process::main_with("convcao-view", "info,zenoh=warn,ort=warn,re_=warn", || match &cli.command {
         Command::Live(args) => live::live(args),
         Command::Replay(args) => replay::replay(args),
     })

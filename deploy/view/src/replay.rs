@@ -9,11 +9,11 @@ use crate::sink::{self, SinkArgs};
 use crate::world::{ViewArgs, Views};
 use anyhow::Context;
 use convcao_coordinator::runlog::RunLog;
-use convcao_coordinator::score::{Scene, UavDetections};
-use convcao_deploy::swarm::config::SwarmFile;
 use convcao_proto::{MonitorPose, UavId};
-use convcao_sim::camera::Camera;
-use convcao_sim::city::City;
+use convcao_run_file::SwarmFile;
+use convcao_score::{Scene, UavDetections};
+use convcao_sim_server::camera::Camera;
+use convcao_sim_server::city::City;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -43,12 +43,12 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
     let mut frames = Views::new(&file, &args.views)?;
     for r in &records {
         rec.set_time_sequence(TIMELINE, r.step as i64);
-        let altitude = |uav: UavId| convcao_sim::world::altitude_of_slot(uav.0);
+        let altitude = |uav: UavId| convcao_sim_server::world::altitude_of_slot(uav.0);
         let last = Some(r.step) == records.last().map(|l| l.step);
         frames.log(&rec, r.step, last, r.uavs.iter().map(|u| (u.uav, u.pose, altitude(u.uav))))?;
         for u in &r.uavs {
             // The run's UAVs fly at their spawn altitude: slot = id (`swarm run` asks for no other).
-            let altitude = convcao_sim::world::altitude_of_slot(u.uav.0);
+            let altitude = convcao_sim_server::world::altitude_of_slot(u.uav.0);
             let camera = camera_of(&file, u.pose, altitude);
             scene::log_camera(&rec, u.uav, &camera.pose(), &camera.k)?;
             scene::log_detections(&rec, u.uav, &u.found)?;

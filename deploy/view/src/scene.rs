@@ -15,10 +15,10 @@
 //! The timeline is `step`: the swarm's step k.
 
 use convcao_agent::detect::BoxDetection;
-use convcao_coordinator::score::SeenObject;
 use convcao_proto::messages::{CameraPose, Detection, Intrinsics, SensorFrame};
 use convcao_proto::{ClassId, OperationalArea, UavId, camera};
-use convcao_sim::city::City;
+use convcao_score::SeenObject;
+use convcao_sim_server::city::City;
 use rerun::RecordingStream;
 
 /// The timeline every step's data is logged on.
@@ -41,7 +41,7 @@ fn class_name(class: ClassId) -> &'static str {
 
 /// The UAV's colour in every picture of the project (`swarm run`'s PNGs use the same palette).
 pub fn uav_color(uav: UavId) -> rerun::Color {
-    let [r, g, b] = convcao_deploy::swarm::pictures::uav_color(uav);
+    let [r, g, b] = convcao_plot::palette::uav_color(uav);
     rerun::Color::from_rgb(r, g, b)
 }
 
@@ -199,8 +199,8 @@ pub fn log_scores(rec: &RecordingStream, j: f64, unique_objects: usize, uavs: &[
 }
 
 /// The simulator's objects of interest at the step, each of its solids a box, coloured by class.
-pub fn log_truth(rec: &RecordingStream, objects: &[convcao_sim::traffic::Object]) -> Result {
-    let solids: Vec<(ClassId, &convcao_sim::solid::Solid)> =
+pub fn log_truth(rec: &RecordingStream, objects: &[convcao_sim_server::traffic::Object]) -> Result {
+    let solids: Vec<(ClassId, &convcao_sim_server::solid::Solid)> =
         objects.iter().flat_map(|o| o.solids.iter().map(move |s| (o.class, s))).collect();
     let boxes = rerun::Boxes3D::from_centers_and_half_sizes(
         solids.iter().map(|(_, s)| [s.center.x as f32, s.center.y as f32, s.center.z as f32]),

@@ -7,11 +7,11 @@
 use crate::scene;
 use anyhow::Context;
 use convcao_agent::detect::{Detector, OnnxDetector};
-use convcao_deploy::swarm::config::SwarmFile;
 use convcao_proto::messages::SensorFrame;
 use convcao_proto::{MonitorPose, UavId};
-use convcao_sim::traffic::Object;
-use convcao_sim::world::{STEP_S, World};
+use convcao_run_file::SwarmFile;
+use convcao_sim_server::traffic::Object;
+use convcao_sim_server::world::{STEP_S, World};
 use tracing::warn;
 
 pub struct SimWorld {
@@ -119,7 +119,7 @@ mod tests {
     use convcao_proto::keys::{Keys, Role, RunName};
     use convcao_proto::messages::{PoseCommand, SpawnRequest};
     use convcao_proto::{MonitorPose, encode};
-    use convcao_sim::lockstep::{Lockstep, WorldConfig};
+    use convcao_sim_server::lockstep::{Lockstep, WorldConfig};
 
     #[test]
     fn the_viewers_world_renders_the_frames_the_sim_server_sent() {

@@ -1,6 +1,6 @@
 //! `sim-server census`: the objects of interest per operational area, over a few cities.
 
-use convcao_sim::census::{AreaCensus, census};
+use convcao_sim_server::census::{AreaCensus, census};
 
 #[derive(clap::Args, Debug)]
 pub struct CensusArgs {

@@ -24,9 +24,10 @@ pub fn run(args: &DatasetArgs) -> anyhow::Result<()> {
             .expect("template")
             .progress_chars("=> "),
     );
-    let labels =
-        convcao_sim::dataset::export(args.seed, args.frames, spec, &args.out, |done, _| bar.set_position(done as u64))
-            .with_context(|| format!("cannot write the dataset into {}", args.out.display()))?;
+    let labels = convcao_sim_server::dataset::export(args.seed, args.frames, spec, &args.out, |done, _| {
+        bar.set_position(done as u64)
+    })
+    .with_context(|| format!("cannot write the dataset into {}", args.out.display()))?;
     bar.finish_and_clear();
     println!("wrote {} frames with {labels} labels into {}", args.frames, args.out.display());
     Ok(())

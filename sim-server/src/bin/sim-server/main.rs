@@ -8,7 +8,7 @@ mod serve;
 mod snapshot;
 
 use clap::{Parser, Subcommand};
-use convcao_sim::camera::CameraSpec;
+use convcao_sim_server::camera::CameraSpec;
 use std::process::ExitCode;
 
 /// The ConvCAO city simulator: a seeded procedural city with traffic, UAVs and RGB + depth cameras.
@@ -59,7 +59,7 @@ impl ImageArgs {
 }
 
 fn main() -> ExitCode {
-    convcao_proto::process::main_with("sim-server", "info,zenoh=warn", || match Cli::parse().command {
+    convcao_process::main_with("sim-server", "info,zenoh=warn", || match Cli::parse().command {
         Command::Snapshot(args) => snapshot::run(&args),
         Command::Serve(args) => serve::serve(&args),
         Command::Run(args) => serve::run(&args),

@@ -3,11 +3,11 @@
 
 use crate::ImageArgs;
 use anyhow::Context;
+use convcao_process::{NetArgs, RunFileArgs, runtime};
 use convcao_proto::keys::RunName;
-use convcao_proto::process::{NetArgs, RunFileArgs, runtime};
-use convcao_sim::config::SimFile;
-use convcao_sim::lockstep::{WorldConfig, WorldSection};
-use convcao_sim::server::{ServerConfig, serve as serve_world};
+use convcao_sim_server::config::SimFile;
+use convcao_sim_server::lockstep::{WorldConfig, WorldSection};
+use convcao_sim_server::service::{ServerConfig, serve as serve_world};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -83,9 +83,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         empty_timeout: Duration::from_millis(t.empty_ms),
         publish_truth: false,
         timeline: args.timeline.clone(),
-        render_threads: convcao_sim::frames::default_threads(),
+        render_threads: convcao_sim_server::frames::default_threads(),
     };
-    let net = convcao_proto::net::NetConfig::client_of(&file.common.zenoh, convcao_proto::security::Identity::Sim);
+    let net = convcao_process::net::NetConfig::client_of(&file.common.zenoh, convcao_process::security::Identity::Sim);
     serve_and_report(config, net.zenoh()?, args.summary.as_ref())
 }
 
@@ -107,16 +107,16 @@ pub fn serve(args: &ServeArgs) -> anyhow::Result<()> {
         empty_timeout: Duration::from_millis(args.empty_timeout_ms),
         publish_truth: !args.no_truth,
         timeline: None,
-        render_threads: convcao_sim::frames::default_threads(),
+        render_threads: convcao_sim_server::frames::default_threads(),
     };
-    serve_and_report(config, args.net.config(convcao_proto::security::Identity::Sim)?.zenoh()?, args.summary.as_ref())
+    serve_and_report(config, args.net.config(convcao_process::security::Identity::Sim)?.zenoh()?, args.summary.as_ref())
 }
 
 /// Serves until the last step or a stop signal; prints the summary and writes it to `summary_path`.
 fn serve_and_report(config: ServerConfig, zenoh: zenoh::Config, summary_path: Option<&PathBuf>) -> anyhow::Result<()> {
     let summary = runtime(2)?.block_on(async {
         let session = zenoh::open(zenoh).await.map_err(|e| anyhow::anyhow!("cannot open the Zenoh session: {e}"))?;
-        let summary = serve_world(&session, config, convcao_proto::net::shutdown_signal()).await;
+        let summary = serve_world(&session, config, convcao_process::net::shutdown_signal()).await;
         let _ = session.close().await;
         summary
     })?;

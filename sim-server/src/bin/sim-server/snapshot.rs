@@ -3,10 +3,10 @@
 use crate::ImageArgs;
 use anyhow::Context;
 use convcao_proto::{MonitorPose, UavId};
-use convcao_sim::image_io::{self, Canvas};
-use convcao_sim::map::{self, MapFrame};
-use convcao_sim::truth;
-use convcao_sim::world::World;
+use convcao_sim_server::image_io::{self, Canvas};
+use convcao_sim_server::map::{self, MapFrame};
+use convcao_sim_server::truth;
+use convcao_sim_server::world::World;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -113,8 +113,8 @@ pub fn run(args: &SnapshotArgs) -> anyhow::Result<()> {
 /// The city from above with the three areas, the objects and the camera's footprint.
 fn write_map(
     world: &World,
-    camera: &convcao_sim::camera::Camera,
-    objects: &[convcao_sim::traffic::Object],
+    camera: &convcao_sim_server::camera::Camera,
+    objects: &[convcao_sim_server::traffic::Object],
     area: u8,
     out: &Path,
 ) -> anyhow::Result<()> {

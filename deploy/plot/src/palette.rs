@@ -1,0 +1,28 @@
+//! The colours every picture and the viewer share: one per UAV, one per class.
+
+use convcao_proto::{ClassId, UavId};
+
+/// A colour per UAV, cycling.
+pub fn uav_color(uav: UavId) -> [u8; 3] {
+    const PALETTE: [[u8; 3]; 8] = [
+        [230, 25, 75],
+        [60, 180, 75],
+        [0, 130, 200],
+        [245, 130, 48],
+        [145, 30, 180],
+        [70, 240, 240],
+        [240, 50, 230],
+        [255, 225, 25],
+    ];
+    PALETTE[uav.0 as usize % PALETTE.len()]
+}
+
+/// A colour per class of interest.
+pub fn class_color(class: ClassId) -> [u8; 3] {
+    match class {
+        ClassId::CAR => [255, 60, 40],
+        ClassId::TRUCK => [255, 200, 0],
+        ClassId::PERSON => [40, 220, 255],
+        _ => [255, 255, 255],
+    }
+}

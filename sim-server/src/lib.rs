@@ -14,7 +14,6 @@ pub mod city;
 pub mod config;
 pub mod dataset;
 pub mod dynamics;
-pub mod font;
 pub mod frames;
 pub mod image_io;
 pub mod lockstep;

@@ -87,9 +87,8 @@ pub fn run(args: &EvalOptions) -> anyhow::Result<()> {
                 let path = args.out.join(format!("detections-{drawn:02}.png"));
                 let shown: Vec<_> =
                     boxes.iter().filter(|b| b.confidence >= args.operating_threshold).copied().collect();
-                convcao_plot::overlay::detections(&frame.rgb, frame.width, frame.height, &shown, 2)
-                    .save_png(&path)
-                    .with_context(|| format!("cannot write {}", path.display()))?;
+                let shown = convcao_launcher::outputs::pictures::labelled(&shown);
+                convcao_plot::overlay::detections(&frame.rgb, frame.width, frame.height, &shown, 2)?.save_png(&path)?;
                 drawn += 1;
             }
             frames.push(FrameResult { detections, truth });

@@ -341,11 +341,7 @@ fn draw_pictures(
     records: &[StepRecord],
     frames: &BTreeMap<UavId, convcao_proto::messages::SensorFrame>,
 ) -> anyhow::Result<()> {
-    let save = |c: convcao_sim_server::image_io::Canvas, name: &str| {
-        let path = out.join(name);
-        c.save_png(&path).with_context(|| format!("cannot write {}", path.display()))
-    };
-    save(pictures::j_chart(records), "j.png")?;
+    pictures::j_picture(records)?.save_png(&out.join("j.png"))?;
     let mut tracks: BTreeMap<UavId, Vec<MonitorPose>> = BTreeMap::new();
     for r in records {
         for u in &r.uavs {
@@ -362,14 +358,15 @@ fn draw_pictures(
     let area_index = file.run.area as usize - 1;
     let city = City::generate(file.run.seed);
     let area = &file.common().operational_area().unwrap_or_else(|| convcao_proto::paper_areas()[area_index].clone());
-    save(pictures::trajectories(&city, area, area_index, &tracks, &finals), "trajectories.png")?;
+    pictures::trajectories(&city, area, area_index, &tracks, &finals)?.save_png(&out.join("trajectories.png"))?;
     // Each UAV's last view with what its detector sees in it, as the agents ran it.
     std::fs::create_dir_all(out.join("views"))?;
     let mut detector = OnnxDetector::load(&file.detector)?;
     for (uav, f) in frames {
-        let boxes = detector.detect(&f.rgb, f.intrinsics.width, f.intrinsics.height)?;
-        let picture = convcao_plot::overlay::detections(&f.rgb, f.intrinsics.width, f.intrinsics.height, &boxes, 2);
-        save(picture, &format!("views/uav-{}.png", uav.0))?;
+        let (w, h) = (f.intrinsics.width, f.intrinsics.height);
+        let boxes = pictures::labelled(&detector.detect(&f.rgb, w, h)?);
+        convcao_plot::overlay::detections(&f.rgb, w, h, &boxes, 2)?
+            .save_png(&out.join(format!("views/uav-{}.png", uav.0)))?;
     }
     Ok(())
 }

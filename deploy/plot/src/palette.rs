@@ -26,3 +26,25 @@ pub fn class_color(class: ClassId) -> [u8; 3] {
         _ => [255, 255, 255],
     }
 }
+
+/// A colour of this palette as plotters takes it.
+pub fn rgb([r, g, b]: [u8; 3]) -> plotters::style::RGBColor {
+    plotters::style::RGBColor(r, g, b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uavs_cycle_through_eight_distinct_colours_and_classes_have_their_own() {
+        let first: Vec<[u8; 3]> = (0..8).map(|i| uav_color(UavId(i))).collect();
+        let mut distinct = first.clone();
+        distinct.sort();
+        distinct.dedup();
+        assert_eq!(distinct.len(), 8);
+        assert_eq!(uav_color(UavId(8)), first[0]);
+        assert_ne!(class_color(ClassId::CAR), class_color(ClassId::PERSON));
+        assert_eq!(rgb([1, 2, 3]), plotters::style::RGBColor(1, 2, 3));
+    }
+}

@@ -28,7 +28,14 @@ fn the_quick_suite_draws_every_figure_and_writes_the_report() {
     let out = scratch("quick");
     let (ok, log) = swarm(&["experiment", "--suite", "quick", "--out", out.to_str().unwrap(), "--quiet"]);
     assert!(ok, "{log}");
-    for file in ["fig3-areas.png", "fig4-baselines.png", "fig5-density.png", "fig6-sizes.png", "fig7-violin.png"] {
+    for file in [
+        "fig3-areas.png",
+        "fig4-convergence.png",
+        "fig5-baselines.png",
+        "fig6-density.png",
+        "fig7-sizes.png",
+        "fig8-violin.png",
+    ] {
         let bytes = std::fs::read(out.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
         assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 24, "{file} is not a PNG");
         let (w, h) = (
@@ -46,7 +53,11 @@ fn the_quick_suite_draws_every_figure_and_writes_the_report() {
     }
     assert!(summary["1"]["ratio_vs_semi_exhaustive"].as_f64().is_some(), "the semi-exhaustive baseline ran on area #1");
     let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
-    assert!(report.contains("ConvCAO / stay") && report.contains("fig4-baselines.png"), "{report}");
+    assert!(report.contains("ConvCAO / stay") && report.contains("fig5-baselines.png"), "{report}");
+    // The report reads its own runs: one sentence per area with that area's figures, no prose of other flights.
+    let cao_1 = summary["1"]["convcao_final_j"].as_f64().unwrap();
+    assert!(report.contains(&format!("- Area #1: ConvCAO ends at a final J of {cao_1:.2}")), "{report}");
+    assert!(!report.contains("development seeds"), "prose of other flights in the report");
     let runs = std::fs::read_to_string(out.join("final.csv")).unwrap().lines().count() - 1;
     assert_eq!(runs, 29, "every run of the quick suite is in final.csv");
 }

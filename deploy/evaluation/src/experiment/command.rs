@@ -168,7 +168,7 @@ fn compare(out: &Path, path: &Path, all: &[ConditionRuns], stored: &reuse::Store
     std::fs::write(&file, serde_json::to_string_pretty(&json)? + "\n")
         .with_context(|| format!("cannot write {}", file.display()))?;
     let (here, there) = (dir_name(out), dir_name(path.parent().unwrap_or(path)));
-    if let Some(picture) = against_plot::picture(&paired, against_plot::Sides { here: &here, there: &there }) {
+    if let Some(picture) = against_plot::picture(&paired, against_plot::Sides { here: &here, there: &there })? {
         let png = out.join("against.png");
         picture.save_png(&png).with_context(|| format!("cannot write {}", png.display()))?;
         println!("  seed by seed: {}", png.display());
@@ -282,9 +282,9 @@ fn write_results(out: &Path, all: &[ConditionRuns], suite: bool, reuse_note: Opt
     }
     summary["conditions"] = serde_json::Value::Object(conditions);
     write("summary.json", serde_json::to_string_pretty(&summary)? + "\n")?;
-    plots::all(out, all)?;
+    let figures = plots::all(out, all)?;
     if suite {
-        write("REPORT.md", super::report_md::render(all, reuse_note))?;
+        write("REPORT.md", super::report_md::render(all, reuse_note, &figures))?;
     }
     Ok(())
 }

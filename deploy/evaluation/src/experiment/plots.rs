@@ -1,10 +1,11 @@
-//! The paper's figures from an experiment's runs:
+//! The paper's figures from an experiment's runs, numbered as in the paper:
 //!
-//! - `fig3-areas.png`: J(k) of ConvCAO, mean ± std over runs, on areas #1–#3 (the paper's Fig. 3);
-//! - `fig4-baselines.png`: ConvCAO against stay, random walk and semi-exhaustive, per area (Fig. 4);
-//! - `fig5-density.png`: where the UAVs spent their last 100 steps, over the map of each area (Fig. 5);
-//! - `fig6-sizes.png`: J(k) for each swarm size over area #1 (Fig. 6);
-//! - `fig7-violin.png`: J over the last 100 steps per swarm size (Fig. 7).
+//! - `fig3-areas.png`: the three operational areas over the city (its Fig. 3);
+//! - `fig4-convergence.png`: J(k) of ConvCAO, mean ± std over runs, on each area (Fig. 4);
+//! - `fig5-baselines.png`: ConvCAO against the semi-exhaustive search and the other baselines, per area (Fig. 5);
+//! - `fig6-density.png`: where the UAVs spent their last 100 steps, over the map of each area (Fig. 6);
+//! - `fig7-sizes.png`: J(k) for each swarm size over area #1, mean ± std (Fig. 7);
+//! - `fig8-violin.png`: J over the last 100 steps per swarm size (Fig. 8).
 //!
 //! A figure whose conditions the experiment did not run is not drawn.
 
@@ -12,174 +13,240 @@ use super::FINAL_STEPS;
 use super::report::ConditionRuns;
 use anyhow::Context;
 use convcao_in_process::Policy;
-use convcao_plot::chart::{Chart, grid};
-use convcao_plot::palette::uav_color;
+use convcao_launcher::outputs::pictures::city_background;
+use convcao_plot::RGBColor;
+use convcao_plot::chart::{Axis, LineChart, Series, header, span};
+use convcao_plot::figure::{Image, panels, render};
+use convcao_plot::map::{HeatCell, MapChart};
+use convcao_plot::palette::{rgb, uav_color};
+use convcao_plot::violin::{Group, Violins};
 use convcao_proto::{OperationalArea, UavId};
 use convcao_sim_server::city::City;
-use convcao_sim_server::image_io::Canvas;
-use convcao_sim_server::map::{self, MapFrame};
+use convcao_sim_server::map::AREA_COLORS;
 use std::path::Path;
 
-fn color(policy: Policy) -> [u8; 3] {
+/// What the figures call each area.
+pub const AREA_NAMES: [&str; 3] = ["roundabout", "office complex", "semi-urban district"];
+
+fn color(policy: Policy) -> RGBColor {
     match policy {
-        Policy::ConvCao => [20, 60, 170],
-        Policy::ConvCaoPaper => [60, 170, 220],
-        Policy::Stay => [120, 120, 120],
-        Policy::RandomWalk => [230, 140, 30],
-        Policy::SemiExhaustive => [200, 30, 60],
+        Policy::ConvCao => RGBColor(20, 60, 170),
+        Policy::ConvCaoPaper => RGBColor(60, 170, 220),
+        Policy::Stay => RGBColor(120, 120, 120),
+        Policy::RandomWalk => RGBColor(230, 140, 30),
+        Policy::SemiExhaustive => RGBColor(200, 30, 60),
     }
 }
 
-/// Every figure the runs allow, written into `out`.
-pub fn all(out: &Path, runs: &[ConditionRuns]) -> anyhow::Result<()> {
-    let save = |c: Canvas, name: &str| c.save_png(&out.join(name)).with_context(|| format!("cannot write {name}"));
+/// The order the baselines are drawn and listed in.
+const SHOWN: [Policy; 5] =
+    [Policy::ConvCao, Policy::SemiExhaustive, Policy::ConvCaoPaper, Policy::RandomWalk, Policy::Stay];
+
+/// Every figure the runs allow, written into `out`; their file names.
+pub fn all(out: &Path, runs: &[ConditionRuns]) -> anyhow::Result<Vec<&'static str>> {
+    let mut written = Vec::new();
+    let mut save = |image: Image, name: &'static str| {
+        written.push(name);
+        image.save_png(&out.join(name)).with_context(|| format!("cannot draw {name}"))
+    };
     let four = |area: u8, p: Policy| {
         runs.iter().find(|c| c.condition.area == area && c.condition.uavs == 4 && c.condition.policy == p)
     };
     let areas: Vec<u8> = (1..=3).filter(|a| four(*a, Policy::ConvCao).is_some()).collect();
     if !areas.is_empty() {
-        let panels = areas
-            .iter()
-            .map(|&a| curves(&format!("AREA {a}: CONVCAO, MEAN +- STD"), &[four(a, Policy::ConvCao).unwrap()], true))
-            .collect();
-        save(grid(panels, 3), "fig3-areas.png")?;
-        let panels = areas
-            .iter()
-            .map(|&a| {
-                let shown: Vec<&ConditionRuns> =
-                    [Policy::ConvCao, Policy::SemiExhaustive, Policy::ConvCaoPaper, Policy::RandomWalk, Policy::Stay]
-                        .into_iter()
-                        .filter_map(|p| four(a, p))
-                        .collect();
-                curves(&format!("AREA {a}: CONVCAO AND BASELINES"), &shown, false)
-            })
-            .collect();
-        save(grid(panels, 3), "fig4-baselines.png")?;
-        let panels = areas.iter().map(|&a| density(a, four(a, Policy::ConvCao).unwrap())).collect();
-        save(grid(panels, 3), "fig5-density.png")?;
+        save(areas_figure()?, "fig3-areas.png")?;
+        let convcao: Vec<(u8, &ConditionRuns)> =
+            areas.iter().map(|&a| (a, four(a, Policy::ConvCao).unwrap())).collect();
+        save(render(900, 480, |area| convergence(&convcao).draw(area))?, "fig4-convergence.png")?;
+        let by_area: Vec<(u8, Vec<&ConditionRuns>)> =
+            areas.iter().map(|&a| (a, SHOWN.into_iter().filter_map(|p| four(a, p)).collect())).collect();
+        save(baselines(&by_area)?, "fig5-baselines.png")?;
+        save(density(&convcao)?, "fig6-density.png")?;
     }
     let mut sizes: Vec<&ConditionRuns> =
         runs.iter().filter(|c| c.condition.area == 1 && c.condition.policy == Policy::ConvCao).collect();
     sizes.sort_by_key(|c| c.condition.uavs);
     if sizes.len() > 1 {
-        save(curves("AREA 1: CONVCAO BY SWARM SIZE", &sizes, false), "fig6-sizes.png")?;
-        save(violins(&sizes), "fig7-violin.png")?;
+        save(render(900, 480, |area| by_size(&sizes).draw(area))?, "fig7-sizes.png")?;
+        save(render(900, 480, |area| violins(&sizes).draw(area))?, "fig8-violin.png")?;
     }
-    Ok(())
+    Ok(written)
 }
 
-/// Mean J(k) of each condition (with its ± std band when `bands`, else for the first only), legend by
-/// policy or swarm size.
-fn curves(title: &str, shown: &[&ConditionRuns], bands: bool) -> Canvas {
-    let steps = shown.iter().map(|c| c.band().len()).max().unwrap_or(1).max(2);
-    // Head room for the legend above the curves.
-    let top = shown.iter().flat_map(|c| c.band()).map(|(m, s)| m + s).fold(1.0, f64::max) * 1.3;
-    let mut chart = Chart::new(620, 380, title, "STEP K", "J", (0.0, (steps - 1) as f64), (0.0, top), true);
-    let by_size = shown.windows(2).any(|w| w[0].condition.uavs != w[1].condition.uavs);
-    let pick =
-        |i: usize, c: &ConditionRuns| if by_size { uav_color(UavId(i as u32)) } else { color(c.condition.policy) };
-    for (i, c) in shown.iter().enumerate() {
-        let band = c.band();
-        if bands || i == 0 {
-            let pts: Vec<(f64, f64, f64)> =
-                band.iter().enumerate().map(|(k, (m, s))| (k as f64, (m - s).max(0.0), m + s)).collect();
-            chart.band(&pts, pick(i, c), 0.18);
+/// A condition's mean J(k) as a line, with its ± std band when `band`.
+fn curve(label: String, c: &ConditionRuns, color: RGBColor, band: bool) -> Series {
+    let stats = c.band();
+    let line = Series::line(label, color, stats.iter().enumerate().map(|(k, (m, _))| (k as f64, *m)).collect());
+    if !band {
+        return line;
+    }
+    let band = stats.iter().enumerate().map(|(k, (m, s))| (k as f64, (m - s).max(0.0), m + s)).collect();
+    line.with_band(band, 0.15)
+}
+
+fn steps_axis(shown: &[&ConditionRuns]) -> Axis {
+    let steps = shown.iter().map(|c| c.band().len()).max().unwrap_or(2).max(2);
+    Axis::new("step k", (0.0, (steps - 1) as f64))
+}
+
+fn j_axis(shown: &[&ConditionRuns], bands: bool) -> Axis {
+    let top = shown.iter().flat_map(|c| c.band()).map(|(m, s)| if bands { m + s } else { m });
+    Axis::from_zero("J (unique-object score)", top)
+}
+
+/// Fig. 4: ConvCAO's mean J(k) ± std on each area.
+fn convergence(convcao: &[(u8, &ConditionRuns)]) -> LineChart {
+    let shown: Vec<&ConditionRuns> = convcao.iter().map(|(_, c)| *c).collect();
+    let mut chart = LineChart::new(
+        "ConvCAO on the three areas: J(k), mean ± std over runs (4 UAVs)",
+        steps_axis(&shown),
+        j_axis(&shown, true),
+    );
+    for (area, c) in convcao {
+        let label = format!("area #{area}, {} ({} runs)", AREA_NAMES[*area as usize - 1], c.runs.len());
+        chart.series.push(curve(label, c, rgb(AREA_COLORS[*area as usize - 1]), true));
+    }
+    chart
+}
+
+/// Fig. 5: per area, ConvCAO (± std) against each baseline (means); the legend in the fourth cell.
+fn baselines(by_area: &[(u8, Vec<&ConditionRuns>)]) -> anyhow::Result<Image> {
+    let top = by_area.iter().flat_map(|(_, shown)| shown.iter().flat_map(|c| c.band())).map(|(m, s)| m + s);
+    let (_, hi) = span(top);
+    let image = render(900, 760, |area| {
+        let cells = panels(area, 4, 2);
+        for ((a, shown), cell) in by_area.iter().zip(&cells) {
+            let title = format!("area #{a}, {}", AREA_NAMES[*a as usize - 1]);
+            let mut chart =
+                LineChart::new(title, steps_axis(shown), Axis::new("J (unique-object score)", (0.0, hi * 1.05)));
+            for c in shown {
+                let band = c.condition.policy == Policy::ConvCao;
+                chart.series.push(curve(String::new(), c, color(c.condition.policy), band).unlabelled());
+            }
+            chart.draw(cell)?;
         }
-    }
-    for (i, c) in shown.iter().enumerate() {
-        let pts: Vec<(f64, f64)> = c.band().iter().enumerate().map(|(k, (m, _))| (k as f64, *m)).collect();
-        chart.line(&pts, pick(i, c), 2);
-    }
-    let names: Vec<String> = shown
-        .iter()
-        .map(|c| {
-            let who =
-                if by_size { format!("{} UAVS", c.condition.uavs) } else { c.condition.policy.label().to_uppercase() };
-            format!("{who} ({} RUNS)", c.runs.len())
-        })
-        .collect();
-    let entries: Vec<(&str, [u8; 3])> =
-        names.iter().zip(shown).enumerate().map(|(i, (n, c))| (n.as_str(), pick(i, c))).collect();
-    chart.legend(&entries);
-    chart.into_canvas()
+        // The legend, once, in the last cell: which policy each colour is, and its runs on each area.
+        let entries: Vec<_> = SHOWN
+            .into_iter()
+            .filter_map(|p| {
+                let runs: Vec<String> = by_area
+                    .iter()
+                    .map(|(_, shown)| {
+                        shown.iter().find(|c| c.condition.policy == p).map_or(0, |c| c.runs.len()).to_string()
+                    })
+                    .collect();
+                if runs.iter().all(|n| n == "0") {
+                    return None;
+                }
+                let what = if p == Policy::ConvCao { "mean ± std" } else { "mean" };
+                let label = format!("{}, {what} (runs: {})", p.label(), runs.join(" / "));
+                Some(convcao_plot::chart::line_entry(label, color(p)))
+            })
+            .collect();
+        header(&cells[cells.len() - 1], "4 UAVs (runs on area #1 / #2 / #3)", &entries)?;
+        Ok(())
+    })?;
+    Ok(image)
 }
 
-/// The positions of every UAV over each run's last 100 steps, as a heat map over the area's map (the city
-/// of seed 0: the road grid and the areas are the same in every city, the buildings are not).
-fn density(area: u8, runs: &ConditionRuns) -> Canvas {
-    let shape: OperationalArea = convcao_proto::paper_area(area).expect("areas 1-3");
-    let (lo, hi) = shape.bounding_box();
-    let margin = 20.0;
-    let side = (hi[0] - lo[0]).max(hi[1] - lo[1]) + 2.0 * margin;
-    let m_per_px = side / 380.0;
-    let frame = MapFrame {
-        min: [lo[0] - margin, lo[1] - margin],
-        m_per_px,
-        width: ((hi[0] - lo[0] + 2.0 * margin) / m_per_px).ceil() as u32,
-        height: ((hi[1] - lo[1] + 2.0 * margin) / m_per_px).ceil() as u32,
-    };
+/// The whole city of seed 0 and each area's neighbourhood, every area outlined in its colour (Fig. 3).
+fn areas_figure() -> anyhow::Result<Image> {
     let city = City::generate(0);
-    let mut c = map::draw_city(&city, &frame);
-    // Fade the map so the heat reads.
-    for v in c.rgb.iter_mut() {
+    let areas: Vec<OperationalArea> = (1..=3).map(|a| convcao_proto::paper_area(a).expect("areas 1-3")).collect();
+    let image = render(900, 900, |area| {
+        let cells = panels(area, 4, 2);
+        for (i, (shape, cell)) in areas.iter().zip(&cells).enumerate() {
+            let title = format!("area #{}, {}: {:.0} m²", i + 1, AREA_NAMES[i], shape.area_m2());
+            MapChart::new(title, around(shape, 25.0)).draw(cell, |f| city_background(&city, &areas, f))?;
+        }
+        let half = convcao_sim_server::city::HALF_EXTENT_M + 20.0;
+        MapChart::new("the city of seed 0 with the three areas", ((-half, half), (-half, half)))
+            .draw(&cells[3], |f| city_background(&city, &areas, f))?;
+        Ok(())
+    })?;
+    Ok(image)
+}
+
+/// An area's bounding box widened by `margin` metres.
+fn around(shape: &OperationalArea, margin: f64) -> ((f64, f64), (f64, f64)) {
+    let (lo, hi) = shape.bounding_box();
+    ((lo[0] - margin, hi[0] + margin), (lo[1] - margin, hi[1] + margin))
+}
+
+/// Fig. 6: where every UAV was over each run's last 100 steps, in 4 m cells over the map of the area (the city
+/// of seed 0: the road grid and the areas are the same in every city, the buildings are not).
+fn density(convcao: &[(u8, &ConditionRuns)]) -> anyhow::Result<Image> {
+    const CELL_M: f64 = 4.0;
+    let city = City::generate(0);
+    let image = render(900, 900, |area| {
+        let cells = panels(area, convcao.len(), 2);
+        for ((a, runs), cell) in convcao.iter().zip(&cells) {
+            let shape: OperationalArea = convcao_proto::paper_area(*a).expect("areas 1-3");
+            let mut counts = std::collections::BTreeMap::<(i64, i64), u32>::new();
+            for (x, y) in runs.runs.iter().flat_map(|r| &r.late_poses) {
+                *counts.entry(((x / CELL_M).floor() as i64, (y / CELL_M).floor() as i64)).or_default() += 1;
+            }
+            let peak = counts.values().copied().max().unwrap_or(1).max(1) as f64;
+            let title = format!("area #{a}: the UAVs' last 100 poses, {} runs", runs.runs.len());
+            let mut map = MapChart::new(title, around(&shape, 20.0));
+            map.heat = counts
+                .iter()
+                .map(|(&(i, j), &n)| HeatCell {
+                    min: (i as f64 * CELL_M, j as f64 * CELL_M),
+                    side: CELL_M,
+                    weight: (n as f64 / peak).sqrt(),
+                })
+                .collect();
+            map.heat_label = Some(format!("the UAVs' poses in a {CELL_M:.0} m cell, few to most"));
+            let mut outlines = vec![OperationalArea::Circle { center: [1e9, 1e9], radius: 1.0 }; 3];
+            outlines[*a as usize - 1] = shape;
+            map.draw(cell, |f| faded(city_background(&city, &outlines, f)))?;
+        }
+        Ok(())
+    })?;
+    Ok(image)
+}
+
+/// The map faded towards white, so that the heat over it reads.
+fn faded(mut rgb: Vec<u8>) -> Vec<u8> {
+    for v in rgb.iter_mut() {
         *v = (*v as f64 * 0.45 + 255.0 * 0.55) as u8;
     }
-    let cell = 4.0; // metres
-    let (nx, ny) = (
-        (frame.width as f64 * m_per_px / cell).ceil() as usize,
-        (frame.height as f64 * m_per_px / cell).ceil() as usize,
-    );
-    let mut counts = vec![0u32; nx * ny];
-    for (x, y) in runs.runs.iter().flat_map(|r| &r.late_poses) {
-        let (i, j) = (((x - frame.min[0]) / cell).floor(), ((y - frame.min[1]) / cell).floor());
-        if i >= 0.0 && j >= 0.0 && (i as usize) < nx && (j as usize) < ny {
-            counts[j as usize * nx + i as usize] += 1;
-        }
-    }
-    let peak = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
-    for py in 0..frame.height {
-        for px in 0..frame.width {
-            let (x, y) = frame.to_world(px as f64 + 0.5, py as f64 + 0.5);
-            let (i, j) = (((x - frame.min[0]) / cell) as usize, ((y - frame.min[1]) / cell) as usize);
-            let n = counts.get(j * nx + i).copied().unwrap_or(0);
-            if n > 0 {
-                let t = (n as f64 / peak).sqrt();
-                c.blend(
-                    px as i64,
-                    py as i64,
-                    [(255.0 * t) as u8, (40.0 * (1.0 - t)) as u8, (200.0 * (1.0 - t)) as u8],
-                    0.35 + 0.6 * t,
-                );
-            }
-        }
-    }
-    let mut areas = vec![OperationalArea::Circle { center: [1e9, 1e9], radius: 1.0 }; 3];
-    areas[area as usize - 1] = shape;
-    map::draw_areas(&mut c, &frame, &areas);
-    c.label(6, 6, &format!("AREA {area}: LAST 100 POSES, {} RUNS", runs.runs.len()), [0, 0, 0], [255, 255, 255], 2);
-    c
+    rgb
 }
 
-/// J over the last 100 steps of every run, one violin per swarm size.
-fn violins(sizes: &[&ConditionRuns]) -> Canvas {
+/// Fig. 7: J(k) over area #1 per swarm size, mean ± std.
+fn by_size(sizes: &[&ConditionRuns]) -> LineChart {
+    let mut chart = LineChart::new(
+        "ConvCAO over area #1 by swarm size: J(k), mean ± std over runs",
+        steps_axis(sizes),
+        j_axis(sizes, true),
+    );
+    for (i, c) in sizes.iter().enumerate() {
+        let label = format!("{} UAVs ({} runs)", c.condition.uavs, c.runs.len());
+        chart.series.push(curve(label, c, rgb(uav_color(UavId(i as u32))), true));
+    }
+    chart
+}
+
+/// Fig. 8: J over the last 100 steps of every run, one violin per swarm size.
+fn violins(sizes: &[&ConditionRuns]) -> Violins {
     let tail = |c: &ConditionRuns| -> Vec<f64> {
         c.runs.iter().flat_map(|r| r.j[r.j.len().saturating_sub(2 * FINAL_STEPS)..].to_vec()).collect()
     };
-    let top = sizes.iter().flat_map(|c| tail(c)).fold(1.0, f64::max) * 1.05;
-    let n = sizes.len() as f64;
-    let mut chart = Chart::new(
-        620,
-        380,
-        "AREA 1: J OVER THE LAST 100 STEPS BY SWARM SIZE",
-        "",
-        "J",
-        (0.5, n + 0.5),
-        (0.0, top),
-        false,
-    );
-    for (i, c) in sizes.iter().enumerate() {
-        chart.violin(i as f64 + 1.0, &tail(c), 40.0, uav_color(UavId(i as u32)));
-        chart.label(i as f64 + 1.0, 0.0, &format!("{} UAVS", c.condition.uavs), [0, 0, 0]);
+    const NAMES: [&str; 8] = ["1 UAV", "2 UAVs", "3 UAVs", "4 UAVs", "5 UAVs", "6 UAVs", "7 UAVs", "8 UAVs"];
+    Violins {
+        title: "ConvCAO over area #1: J over each run's last 100 steps, by swarm size".into(),
+        x_label: "swarm size".into(),
+        y_label: "J (unique-object score)".into(),
+        groups: sizes
+            .iter()
+            .enumerate()
+            .map(|(i, c)| Group {
+                name: NAMES.get(c.condition.uavs as usize - 1).copied().unwrap_or("many UAVs"),
+                color: rgb(uav_color(UavId(i as u32))),
+                values: tail(c),
+            })
+            .collect(),
     }
-    chart.into_canvas()
 }

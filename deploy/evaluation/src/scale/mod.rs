@@ -211,7 +211,7 @@ pub fn command(plan: &ScalePlan) -> anyhow::Result<()> {
     let md = report::tables(&rows);
     std::fs::write(plan.out.join("scale.json"), serde_json::to_string_pretty(&rows)? + "\n")?;
     std::fs::write(plan.out.join("scale.md"), &md)?;
-    report::chart(&rows).save_png(&plan.out.join("scale.png"))?;
+    report::chart(&rows)?.save_png(&plan.out.join("scale.png"))?;
     println!("{md}");
     println!("wrote {}: scale.json, scale.md, scale.png", plan.out.display());
     Ok(())

@@ -2,7 +2,9 @@
 //! critical path, and what each process kind and link costs.
 
 use super::ScaleRow;
-use convcao_plot::chart::{Chart, grid};
+use convcao_plot::RGBColor;
+use convcao_plot::chart::{Axis, LineChart, Note, Series, Ticks, span};
+use convcao_plot::figure::{Image, PlotError, PlotResult, panels, render};
 use std::fmt::Write;
 
 /// Every table, with a heading line each.
@@ -122,71 +124,62 @@ fn uavs(r: &ScaleRow) -> String {
 
 /// Two panels: steps/s and the ideal rate against n (both axes log₂), and the share of the step each part of
 /// its critical path takes.
-pub fn chart(rows: &[ScaleRow]) -> convcao_sim_server::image_io::Canvas {
+pub fn chart(rows: &[ScaleRow]) -> PlotResult<Image> {
     let sizes: Vec<ScaleRow> = rows.iter().filter(|r| r.added.is_none()).cloned().collect();
-    grid(vec![rate(&sizes), path(&sizes)], 2)
+    if sizes.is_empty() {
+        return Err(PlotError::Empty("no swarm size was measured"));
+    }
+    render(1100, 460, |area| {
+        let cells = panels(area, 2, 2);
+        rate(&sizes).draw(&cells[0])?;
+        path(&sizes).draw(&cells[1])
+    })
 }
-
-const LOG_FLOOR: f64 = 1e-3;
 
 fn log2(v: f64) -> f64 {
-    v.max(LOG_FLOOR).log2()
+    v.max(1e-3).log2()
 }
 
-fn span(v: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
-    (v.clone().fold(f64::INFINITY, f64::min), v.fold(f64::NEG_INFINITY, f64::max))
-}
-
-fn rate(rows: &[ScaleRow]) -> convcao_sim_server::image_io::Canvas {
+/// Log₂ of the sizes, with room to either side (`room.0` left, `room.1` right).
+fn uavs_axis(rows: &[ScaleRow], room: (f64, f64)) -> Axis {
     let (x0, x1) = span(rows.iter().map(|r| log2(r.uavs as f64)));
+    Axis::new("UAVs (log scale)", (x0 - room.0, x1.max(x0 + 1.0) + room.1)).ticks(Ticks::PowersOfTwo)
+}
+
+fn rate(rows: &[ScaleRow]) -> LineChart {
     let (y0, y1) = span(rows.iter().flat_map(|r| [log2(r.steps_per_s), log2(r.ideal_steps_per_s)]));
-    let mut c = Chart::new(
-        640,
-        400,
-        "Steps/s of the distributed swarm against its ideal rate",
-        "log2 UAVs",
-        "log2 steps/s",
-        // Room on the right for the last point's label.
-        (x0 - 0.2, x1.max(x0 + 1.0) + 1.4),
-        (y0.floor() - 1.0, y1.ceil()),
-        true,
-    );
+    let y = Axis::new("steps/s (log scale)", (y0.floor() - 0.5, y1.ceil() + 0.25)).ticks(Ticks::PowersOfTwo);
     let measured: Vec<(f64, f64)> = rows.iter().map(|r| (log2(r.uavs as f64), log2(r.steps_per_s))).collect();
     let ideal: Vec<(f64, f64)> = rows.iter().map(|r| (log2(r.uavs as f64), log2(r.ideal_steps_per_s))).collect();
-    let (blue, grey) = ([30, 80, 180], [150, 150, 150]);
-    c.line(&ideal, grey, 2);
-    c.line(&measured, blue, 2);
+    let (blue, grey) = (RGBColor(30, 80, 180), RGBColor(150, 150, 150));
+    let mut chart =
+        LineChart::new("Steps/s of the distributed swarm against its ideal rate", uavs_axis(rows, (0.25, 1.0)), y)
+            .series(Series::line("ideal: cores / (n · (render + detect)), CPU time", grey, ideal).with_dots(3))
+            .series(Series::line("measured", blue, measured.clone()).with_dots(3));
     for (r, (x, y)) in rows.iter().zip(&measured) {
         // Below and to the right of its point, clear of both lines.
-        c.label(*x + 0.55, *y - 0.35, &format!("{} UAVs: {:.0} %", r.uavs, 100.0 * r.ratio()), blue);
+        let text = format!("{:.0} % of ideal", 100.0 * r.ratio());
+        chart.notes.push(Note { at: (*x + 0.12, *y - 0.2), text, color: blue });
     }
-    c.legend(&[("measured", blue), ("ideal: cores / (n (render + detect)), CPU time", grey)]);
-    c.into_canvas()
+    chart
 }
 
-fn path(rows: &[ScaleRow]) -> convcao_sim_server::image_io::Canvas {
-    let (x0, x1) = span(rows.iter().map(|r| log2(r.uavs as f64)));
-    let mut c = Chart::new(
-        640,
-        400,
-        "Where a step's time goes (critical path)",
-        "log2 UAVs",
-        "share of the step",
-        (x0, x1.max(x0 + 1.0)),
-        // Room above the bands for the legend.
-        (0.0, 1.45),
-        true,
-    );
+fn path(rows: &[ScaleRow]) -> LineChart {
     type Part = fn(&convcao_launcher::outputs::phases::CriticalPath) -> f64;
-    let parts: [(&str, [u8; 3], Part); 5] = [
-        ("render, frames out", [200, 120, 40], |p| p.frames_out),
-        ("to the last report", [30, 80, 180], |p| p.last_report),
-        ("scoring", [120, 60, 160], |p| p.scoring),
-        ("to the last command", [40, 150, 90], |p| p.last_command),
-        ("advance", [150, 150, 150], |p| p.advance),
+    let parts: [(&str, RGBColor, Part); 5] = [
+        ("render, frames out", RGBColor(200, 120, 40), |p| p.frames_out),
+        ("to the last report", RGBColor(30, 80, 180), |p| p.last_report),
+        ("scoring", RGBColor(120, 60, 160), |p| p.scoring),
+        ("to the last command", RGBColor(40, 150, 90), |p| p.last_command),
+        ("advance", RGBColor(150, 150, 150), |p| p.advance),
     ];
+    let mut chart = LineChart::new(
+        "Where a step's time goes (its critical path)",
+        uavs_axis(rows, (0.0, 0.0)),
+        Axis::new("share of the step", (0.0, 1.0)),
+    );
     let mut below = vec![0.0; rows.len()];
-    for (_, color, part) in &parts {
+    for (name, color, part) in parts {
         let band: Vec<(f64, f64, f64)> = rows
             .iter()
             .zip(below.iter_mut())
@@ -198,11 +191,9 @@ fn path(rows: &[ScaleRow]) -> convcao_sim_server::image_io::Canvas {
                 band
             })
             .collect();
-        c.band(&band, *color, 0.8);
+        chart.series.push(Series::band(name, color, band, 0.85));
     }
-    let legend: Vec<(&str, [u8; 3])> = parts.iter().map(|(name, color, _)| (*name, *color)).collect();
-    c.legend(&legend);
-    c.into_canvas()
+    chart
 }
 
 #[cfg(test)]
@@ -269,7 +260,14 @@ mod tests {
         assert!(tables(std::slice::from_ref(&unsampled)).contains("| 0 / 0 | — |"), "no steal reading: a dash");
         let grown = ScaleRow { added: Some((16, Some(22))), ..row(64, 3.0, 4.0) };
         assert!(tables(std::slice::from_ref(&grown)).contains("| 64 + 16 (all from step 22) | #1 |"));
-        let c = chart(&[r.clone(), row(16, 5.0, 12.5), grown]);
-        assert_eq!((c.width, c.height), (1280, 400), "two panels side by side");
+        let c = chart(&[r.clone(), row(16, 5.0, 12.5), grown]).unwrap();
+        assert_eq!((c.width, c.height), (1100, 460), "two panels side by side");
+        let rate = rate(&[r.clone(), row(16, 5.0, 12.5)]);
+        assert_eq!(rate.notes.len(), 2, "each size's share of its ideal, beside its point");
+        assert_eq!(rate.notes[0].text, "40 % of ideal");
+        let shares = path(std::slice::from_ref(&r));
+        let tops: Vec<f64> = shares.series.iter().map(|s| s.band.as_ref().unwrap()[0].2).collect();
+        assert!((tops[4] - 1.0).abs() < 1e-12, "the parts add up to the step: {tops:?}");
+        assert!(chart(&[]).is_err());
     }
 }

@@ -3,9 +3,11 @@
 //! step's time goes, membership changes and refused messages. No script, no external file: it opens in any
 //! browser, mailed or archived alone.
 
+use super::pictures::j_chart;
 use super::summary::Summary;
-use convcao_coordinator::runlog::StepRecord;
-use convcao_plot::palette::uav_color;
+use convcao_coordinator::runlog::{StepRecord, UavRecord};
+use convcao_plot::chart::{Axis, LineChart, Series};
+use convcao_plot::palette::{rgb, uav_color};
 use convcao_proto::UavId;
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -26,21 +28,9 @@ pub fn page(dir: &Path, summary: &Summary, records: &[StepRecord]) -> String {
     let _ = write!(h, "<h1>{}</h1>", escape(&title));
     h += &summary_table(summary);
     h += "<h2>The swarm's score</h2>";
-    let j: Vec<(f64, f64)> = records.iter().map(|r| (r.step as f64, r.j)).collect();
-    h += &svg_chart("J(k): unique objects, best confidence each", &[("J".to_string(), [30, 80, 180], j)], records);
-    let per_uav = |value: fn(&convcao_coordinator::runlog::UavRecord) -> Option<f64>| {
-        let mut series: BTreeMap<UavId, Vec<(f64, f64)>> = BTreeMap::new();
-        for r in records {
-            for u in &r.uavs {
-                if let Some(v) = value(u) {
-                    series.entry(u.uav).or_default().push((r.step as f64, v));
-                }
-            }
-        }
-        series.into_iter().map(|(uav, points)| (uav.to_string(), uav_color(uav), points)).collect::<Vec<_>>()
-    };
-    h += &svg_chart("Δ_i(k): each UAV's counterfactual contribution", &per_uav(|u| u.delta), records);
-    h += &svg_chart("s_i(k): each UAV's own score", &per_uav(|u| Some(u.own_score)), records);
+    h += &svg(&j_chart(records));
+    h += &svg(&per_uav("Δ_i(k): each UAV's counterfactual contribution", "Δ_i", records, |u| u.delta));
+    h += &svg(&per_uav("s_i(k): each UAV's own score", "s_i", records, |u| Some(u.own_score)));
     h += "<h2>Where the UAVs flew, and what they saw last</h2><div class=\"pictures\">";
     h += &embedded_png(&dir.join("trajectories.png"), "trajectories over the area: start ○, final footprints");
     let mut views: Vec<_> = std::fs::read_dir(dir.join("views"))
@@ -148,83 +138,31 @@ fn refusals_table(s: &Summary) -> String {
     h + "</table>"
 }
 
-/// A line chart as inline SVG: one polyline per series over the steps, with the membership changes marked.
-/// A named line of a chart: its label, colour and (step, value) points.
-type Series = (String, [u8; 3], Vec<(f64, f64)>);
+/// A chart as inline SVG, drawn by the code that draws the run's PNGs (the browser sets its text).
+fn svg(chart: &LineChart) -> String {
+    convcao_plot::figure::svg(960, 340, |area| chart.draw(area))
+        .unwrap_or_else(|e| format!("<p>{}</p>", escape(&e.to_string())))
+}
 
-fn svg_chart(title: &str, series: &[Series], records: &[StepRecord]) -> String {
-    let (w, h, left, right, top, bottom) = (960.0, 300.0, 60.0, 110.0, 30.0, 30.0);
-    let points = series.iter().flat_map(|s| s.2.iter());
-    let (mut x1, mut y0, mut y1) = (1.0f64, f64::INFINITY, f64::NEG_INFINITY);
-    for &(x, y) in points.filter(|p| p.1.is_finite()) {
-        x1 = x1.max(x);
-        (y0, y1) = (y0.min(y), y1.max(y));
+/// One line per UAV of `value` over the steps, with the membership changes marked as in `j.png`.
+fn per_uav(title: &str, what: &str, records: &[StepRecord], value: fn(&UavRecord) -> Option<f64>) -> LineChart {
+    let mut lines: BTreeMap<UavId, Vec<(f64, f64)>> = BTreeMap::new();
+    for r in records {
+        for u in &r.uavs {
+            if let Some(v) = value(u).filter(|v| v.is_finite()) {
+                lines.entry(u.uav).or_default().push((r.step as f64, v));
+            }
+        }
     }
-    if !y0.is_finite() {
-        (y0, y1) = (0.0, 1.0);
+    let (lo, hi) = convcao_plot::chart::span(lines.values().flatten().map(|p| p.1));
+    let pad = 0.05 * (hi - lo).max(1e-9);
+    let last = records.last().map_or(1, |r| r.step.max(1)) as f64;
+    let mut chart = LineChart::new(title, Axis::new("step k", (0.0, last)), Axis::new(what, (lo - pad, hi + pad)));
+    for (uav, points) in lines {
+        chart.series.push(Series::line(uav.to_string(), rgb(uav_color(uav)), points).width(1));
     }
-    if y1 - y0 < 1e-9 {
-        y1 = y0 + 1.0;
-    }
-    let pad = 0.05 * (y1 - y0);
-    let (y0, y1) = (y0 - pad, y1 + pad);
-    let (pw, ph) = (w - left - right, h - top - bottom);
-    let at = |x: f64, y: f64| (left + pw * x / x1, top + ph * (1.0 - (y - y0) / (y1 - y0)));
-    let mut s =
-        format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\">");
-    let _ = write!(s, "<text x=\"{left}\" y=\"18\" font-size=\"14\">{}</text>", escape(title));
-    for i in 0..=4 {
-        let v = y0 + (y1 - y0) * i as f64 / 4.0;
-        let (_, py) = at(0.0, v);
-        let _ = write!(
-            s,
-            "<line x1=\"{left}\" x2=\"{}\" y1=\"{py:.1}\" y2=\"{py:.1}\" stroke=\"#e4e4e4\"/>\
-             <text x=\"{}\" y=\"{:.1}\" font-size=\"11\" text-anchor=\"end\">{v:.2}</text>",
-            left + pw,
-            left - 6.0,
-            py + 4.0
-        );
-    }
-    if y0 < 0.0 && y1 > 0.0 {
-        let (_, py) = at(0.0, 0.0);
-        let _ = write!(s, "<line x1=\"{left}\" x2=\"{}\" y1=\"{py:.1}\" y2=\"{py:.1}\" stroke=\"#999\"/>", left + pw);
-    }
-    for r in records.iter().filter(|r| !r.joined.is_empty() || !r.left.is_empty()).skip_while(|r| r.step == 0) {
-        let (px, _) = at(r.step as f64, y0);
-        let color = if r.left.is_empty() { "#3a3" } else { "#c33" };
-        let _ = write!(s, "<line x1=\"{px:.1}\" x2=\"{px:.1}\" y1=\"{top}\" y2=\"{}\" stroke=\"{color}\"/>", top + ph);
-    }
-    for (i, (name, color, pts)) in series.iter().enumerate() {
-        let path: Vec<String> = pts
-            .iter()
-            .filter(|p| p.1.is_finite())
-            .map(|&(x, y)| {
-                let (px, py) = at(x, y);
-                format!("{px:.1},{py:.1}")
-            })
-            .collect();
-        let rgb = format!("rgb({},{},{})", color[0], color[1], color[2]);
-        let _ =
-            write!(s, "<polyline fill=\"none\" stroke=\"{rgb}\" stroke-width=\"1.5\" points=\"{}\"/>", path.join(" "));
-        let ly = top + 14.0 * i as f64 + 8.0;
-        let _ = write!(
-            s,
-            "<line x1=\"{}\" x2=\"{}\" y1=\"{ly}\" y2=\"{ly}\" stroke=\"{rgb}\" stroke-width=\"3\"/>\
-             <text x=\"{}\" y=\"{}\" font-size=\"11\">{}</text>",
-            left + pw + 10.0,
-            left + pw + 30.0,
-            left + pw + 34.0,
-            ly + 4.0,
-            escape(name)
-        );
-    }
-    let _ = write!(
-        s,
-        "<text x=\"{}\" y=\"{}\" font-size=\"11\" text-anchor=\"end\">step {x1:.0}</text></svg>",
-        left + pw,
-        h - 8.0
-    );
-    s
+    chart.marks = j_chart(records).marks;
+    chart
 }
 
 fn embedded_png(path: &Path, caption: &str) -> String {

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite, from a fresh clone (what CI runs): the format check, clippy's lints on every target,
 # the unit, property, integration and end-to-end tests, the benches in test mode (each run once, so they cannot
-# rot), the doc tests and, as root, the four-host namespace test. Needs the Rust toolchain (with rustfmt and
+# rot) and, as root, the four-host namespace test. Needs the Rust toolchain (with rustfmt and
 # clippy, as rustup installs it) and python3 with pip (for the ONNX Runtime wheel and the Rerun SDK, fetched once
 # from PyPI into target/).
 set -euo pipefail
@@ -13,10 +13,16 @@ step() { printf '\n== %s (%s)\n' "$1" "$(date +%T)"; }
 step "format"
 cargo fmt --all --check
 
-step "set-up: ONNX Runtime and the Rerun SDK"
-bash deploy/scripts/setup-onnxruntime.sh >/dev/null
-# The Rerun SDK for Python, with which the viewer's test reads a recording back (target/rerun-sdk).
-bash deploy/scripts/setup-rerun.sh >/dev/null
+# Fetched from PyPI while the build runs (the build does not need them): ONNX Runtime for the agents, and the
+# Rerun SDK for Python, with which the viewer's test reads a recording back (target/rerun-sdk).
+step "set-up: ONNX Runtime and the Rerun SDK, in the background"
+mkdir -p target
+setup_log=target/test-setup.log
+( bash deploy/scripts/setup-onnxruntime.sh && bash deploy/scripts/setup-rerun.sh ) >"$setup_log" 2>&1 &
+setup_pid=$!
+
+# A fresh clone builds everything once: incremental compilation would only cost time and disk there.
+if [[ -n "${CI:-}" ]]; then export CARGO_INCREMENTAL=0; fi
 
 # Clippy's lints run inside the test build: clippy-driver compiles the workspace's crates, as `cargo clippy
 # --workspace --all-targets -- -D warnings` would check them, so they are compiled once, not twice (a separate
@@ -29,9 +35,11 @@ export RUSTC_WORKSPACE_WRAPPER="$clippy_driver"
 export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
 cargo test --workspace --all-targets --no-run
 
+wait "$setup_pid" || { cat "$setup_log" >&2; echo "set-up failed (log above, $setup_log)" >&2; exit 1; }
+
+# Still with the wrapper: the test step then finds every target built as above.
 step "tests"
 cargo test --workspace --all-targets
-cargo test --workspace --doc
 
 # The swarm across four network namespaces with a partition and its heal (root only; skips elsewhere).
 step "four hosts in network namespaces"

@@ -85,7 +85,9 @@ impl Default for NetConfig {
 pub enum NetError {
     #[error("zenoh mode must be peer, client or router, got {0:?}")]
     BadMode(String),
-    #[error("endpoint {0:?} is not of the form <proto>/<address> with proto tcp, udp, tls, quic or unixsock-stream")]
+    #[error(
+        "endpoint {0:?} is not of the form <proto>/<address> with proto tls or tcp (the links the swarm is built with)"
+    )]
     BadEndpoint(String),
     #[error("lease must be within 100..=60000 ms, got {0}")]
     BadLease(u64),
@@ -100,7 +102,7 @@ pub enum NetError {
 }
 
 fn check_endpoint(e: &str) -> Result<(), NetError> {
-    let ok = ["tcp/", "udp/", "tls/", "quic/", "unixsock-stream/"]
+    let ok = ["tcp/", "tls/"]
         .iter()
         .any(|p| e.strip_prefix(p).is_some_and(|rest| !rest.is_empty() && !rest.contains(char::is_whitespace)));
     if ok { Ok(()) } else { Err(NetError::BadEndpoint(e.to_owned())) }
@@ -243,6 +245,9 @@ mod tests {
         assert!(c.zenoh().is_ok());
         c.connect = vec!["127.0.0.1:7447".into()];
         assert_eq!(c.validate(), Err(NetError::BadEndpoint("127.0.0.1:7447".into())));
+        // Links the build does not carry are refused here, with the ones it does named, not by Zenoh later.
+        c.connect = vec!["quic/127.0.0.1:7447".into()];
+        assert!(c.validate().unwrap_err().to_string().contains("tls or tcp"));
         c.connect.clear();
         c.lease_ms = 5;
         assert_eq!(c.validate(), Err(NetError::BadLease(5)));

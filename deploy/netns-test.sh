@@ -12,7 +12,7 @@
 # agents must come back, host D's agents must go on stepping while C is away (at least 3 steps of the 5 s cut),
 # the run must reach its last step, and every process must end by itself. Until the TLS link's close was bounded
 # (deploy/vendor/README.md) the router stalled while the cut link was open in about one run of four (1 step
-# during the cut); since, 9–15 steps in 20 runs of 20, release and debug (deploy/HOSTS.md). The longest pause is
+# during the cut); since, 9–15 steps in 20 runs of 20, release and debug (deploy/vendor/README.md). The longest pause is
 # printed. Everything this makes (namespaces, links, processes, files) goes again on exit, failure included, and
 # it sends traffic only between the addresses it gave its own links.
 #
@@ -159,7 +159,7 @@ assert cut, "no step ran without host C's agents: the cut was not noticed"
 assert all(m == [0, 1, 2, 3] for m in members[-5:]), f"host C's agents did not come back: {members[-5:]}"
 assert all(r["run_id"].startswith("netns-") for r in records)
 alone = [i for i in cut if members[i] == [2, 3]]
-assert during >= 3, f"only {during} steps while host C was cut off: the router stalled (deploy/HOSTS.md)"
+assert during >= 3, f"only {during} steps while host C was cut off: the router stalled (deploy/vendor/README.md)"
 print(f"netns-test: {steps} steps; host C's agents out at steps {cut[0]}..{cut[-1]} and back for good from step "
       f"{cut[-1] + 1}; {during} steps during the cut, {len(alone)} with host D's agents alone; longest "
       f"pause between steps {gap:.1f} s")

@@ -1,6 +1,6 @@
 """A screenshot of a web page after it has had time to draw, from headless Chromium over the DevTools
 protocol (Chromium's own --screenshot fires at the load event, before a WebAssembly app such as Rerun's web
-viewer has drawn a frame). For the README's pictures: the Rerun web viewer on a recording, report.html.
+viewer has drawn a frame). For the documents' pictures: the Rerun web viewer on a recording, report.html.
 
     python3 deploy/scripts/screenshot.py URL OUT.png [--wait S] [--size WxH] [--full-page]
 

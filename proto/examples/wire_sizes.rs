@@ -1,5 +1,5 @@
 //! Prints the encoded size of each lockstep message for a typical step (4 UAVs, 37 detections per report), the
-//! figures of the README's table of what crosses which link. `cargo run -p convcao-proto --example wire_sizes`
+//! figures of the table of what crosses which link (docs/PROTOCOL.md). `cargo run -p convcao-proto --example wire_sizes`
 use convcao_proto::messages::*;
 use convcao_proto::{ClassId, MonitorPose, Point3, UavId, encode};
 

@@ -13,7 +13,8 @@
 //! negative wherever views overlap on traffic. [`Counterfactual::MarginalDifference`] avoids the stale match by
 //! comparing same-time scores only — i's marginal contribution m_i(k) = J(k) − J_−i(k) (J with i left out)
 //! against m_i(k−1) — and replaces J − J_cf,i by m_i(k) − m_i(k−1). With static objects the two agree
-//! whenever i's two views touch the same objects; the run config chooses, and the README reports both.
+//! whenever i's two views touch the same objects; the run file chooses (`[coordinator] counterfactual`), and the
+//! paper suite flies both (`docs/EXPERIMENTS.md`).
 //!
 //! W weights metres against radians: ‖W·Δx‖² = Δx² + Δy² + (w_ψ·Δψ)², Δψ wrapped to (−π, π].
 //! The n counterfactuals reuse the scored scene (see `Scene::replacement_loss`): each costs work in

@@ -1,4 +1,4 @@
-//! The paper's semi-exhaustive baseline (its Fig. 4), run for real: at every step, [`CONFIGURATIONS`] random
+//! The paper's semi-exhaustive baseline (its Fig. 5), run for real: at every step, [`CONFIGURATIONS`] random
 //! swarm configurations within the same step bounds and constraints as Algorithm 2's candidates, each rendered
 //! and detected at the same world time and scored with the same J; the swarm moves to the best. Centralised and
 //! slow on purpose (every configuration costs one render and one detection per UAV): the yardstick, not a

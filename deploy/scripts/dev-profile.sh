@@ -2,11 +2,11 @@
 # Regenerates the dev profile's per-package opt-levels in .cargo/config.toml (between the markers) from the
 # dependency tree. Run it after changing dependencies; a stale list only costs build time, never correctness.
 #
-# Why: `[profile.dev.package."*"] opt-level = 3` (Cargo.toml) makes the algorithm tests fast, but it also
-# compiled at opt-level 3 two groups of crates whose speed no test needs:
+# Why: `[profile.dev.package."*"] opt-level = 1` (Cargo.toml) keeps the tests fast, but it also compiles two
+# groups of crates whose speed no test needs:
 # - build-time only crates (proc macros, build-script helpers): `package."*"` takes precedence over
-#   `build-override`, so they were optimised too;
-# - crates only the viewer (deploy/view) uses: the Rerun SDK's tree, 44 % of a fresh test build's CPU time.
+#   `build-override`, so they would be optimised too;
+# - crates only the viewer (deploy/view) uses: the Rerun SDK's tree, most of the crates of a test build.
 # Both are compiled at opt-level 0 instead.
 set -euo pipefail
 cd "$(dirname "$0")/../.."

@@ -73,9 +73,7 @@ impl TestSwarm {
     /// `tweak` sets a `tcp/` router (only the scheme is taken from it).
     pub async fn new(name: &str, tweak: impl FnOnce(&mut SwarmFile)) -> Self {
         let turn = take_turn();
-        let dir = std::env::temp_dir().join(format!("convcao-e2e-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = scratch(name);
         let mut file = SwarmFile::default();
         file.run.name = name.to_string();
         tweak(&mut file);
@@ -180,11 +178,13 @@ pub fn repo() -> PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// A fresh scratch directory of one test.
+/// One test's directory, `target/<profile>/e2e/<name>`: emptied when the test starts and left when it ends, so a
+/// failed test's run directory is there to read and nothing piles up in the system's temporary directory.
 pub fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("convcao-e2e-{name}-{}", std::process::id()));
+    let exe = std::env::current_exe().expect("the test executable");
+    let dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>").join("e2e").join(name);
     let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
     dir
 }
 

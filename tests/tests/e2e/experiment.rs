@@ -12,10 +12,9 @@ fn swarm(args: &[&str]) -> (bool, String) {
     (out.status.success(), String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout))
 }
 
+/// An experiment's output directory, not yet there (`swarm experiment` makes it).
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("convcao-experiment-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+    convcao_tests::scratch(&format!("experiment-{name}")).join("out")
 }
 
 fn json(path: &Path) -> serde_json::Value {

@@ -9,10 +9,7 @@ use std::process::Command;
 const STEPS: u64 = 25;
 
 fn scratch() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("convcao-view-record-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    convcao_tests::scratch("view-record")
 }
 
 fn swarm() -> PathBuf {

@@ -1,11 +1,14 @@
 //! The agent's view of the run's TOML file: the shared sections and its own (`[algorithm]`, `[constraints]`,
-//! `[detector]`, `[localise]`), each checked at start-up with the field named.
+//! `[detector]`, `[localise]`, `[coordination]`, and `[coordinator]`, whose Algorithm 1 the agent runs itself
+//! in the decentralised mode), each checked at start-up with the field named.
 
 use crate::detect::DetectorConfig;
 use crate::detect::localise::LocaliseConfig;
+use crate::peers::CoordinationSection;
 use crate::{CaoParams, ConstraintConfig};
 use convcao_process::RunFile;
 use convcao_process::config::{Common, ConfigError, field_error};
+use convcao_score::ContributionConfig;
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -17,6 +20,8 @@ pub struct AgentFile {
     pub constraints: ConstraintConfig,
     pub detector: DetectorConfig,
     pub localise: LocaliseConfig,
+    pub coordination: CoordinationSection,
+    pub coordinator: ContributionConfig,
 }
 
 impl RunFile for AgentFile {
@@ -35,7 +40,9 @@ impl RunFile for AgentFile {
             }
             other => field_error("detector.model", other.to_string()),
         })?;
-        self.localise.validate()
+        self.localise.validate()?;
+        self.coordination.validate()?;
+        self.coordinator.check().map_err(|(field, reason)| field_error(&format!("coordinator.{field}"), reason))
     }
 }
 
@@ -55,6 +62,8 @@ mod tests {
             ("[algorithm]\nwindow = 0\n", "algorithm.window"),
             ("[detector]\nthreads = 0\n", "detector.threads: 0"),
             ("[run]\narea = 9\n", "run.area"),
+            ("[coordination]\ncomm_range_m = 0.0\n", "coordination.comm_range_m"),
+            ("[coordinator.score]\nmatch_radius_m = 0.0\n", "coordinator.score.match_radius_m"),
         ] {
             let file: AgentFile = parse(text).unwrap();
             let e = file.validate().unwrap_err().to_string();

@@ -3,8 +3,8 @@
 
 use crate::runlog::RunLogSection;
 use convcao_process::RunFile;
-use convcao_process::config::{Common, ConfigError, check_range};
-use convcao_score::{ContributionConfig, DeltaMode};
+use convcao_process::config::{Common, ConfigError, field_error};
+use convcao_score::ContributionConfig;
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -16,15 +16,9 @@ pub struct CoordinatorFile {
     pub runlog: RunLogSection,
 }
 
-/// The `[coordinator]` section's checks.
+/// The `[coordinator]` section's checks, with the field named.
 pub fn validate_contribution(c: &ContributionConfig) -> Result<(), ConfigError> {
-    check_range("coordinator.score.match_radius_m", c.score.match_radius_m, 0.01, 100.0)?;
-    if let DeltaMode::NormDivided { yaw_weight_m_per_rad, epsilon } = c.delta {
-        check_range("coordinator.delta.yaw_weight_m_per_rad", yaw_weight_m_per_rad, 0.0, 1e4)?;
-        // ε = 0 divides a zero step by zero.
-        check_range("coordinator.delta.epsilon", epsilon, 1e-6, 1e3)?;
-    }
-    Ok(())
+    c.check().map_err(|(field, reason)| field_error(&format!("coordinator.{field}"), reason))
 }
 
 impl RunFile for CoordinatorFile {

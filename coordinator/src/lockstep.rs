@@ -245,6 +245,8 @@ impl Lockstep {
                 own_score: 0.0,
                 marginal: 0.0,
                 found: r.detections,
+                heard: None,
+                central_delta: None,
             })
             .collect();
         let (scored, uavs) = UavRecord::score(uavs, &self.previous, &self.contribution)?;

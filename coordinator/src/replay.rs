@@ -1,10 +1,11 @@
 //! Replaying a run log: every step's J and Δ recomputed from the detections the log holds, with the same
 //! [`UavRecord::score`] the coordinator ran, and compared bit for bit with what was logged. A match shows that the
-//! log is a complete record of the run's scoring; a mismatch names the step and the value.
+//! log is a complete record of the run's scoring; a mismatch names the step and the value. A decentralised run's
+//! log also says whom each UAV heard: its Δ_i is replayed from those reports, as the agent scored it.
 
 use crate::runlog::{StepRecord, UavRecord};
 use convcao_proto::UavId;
-use convcao_score::{ContributionConfig, ScoreError};
+use convcao_score::{ContributionConfig, ScoreError, local};
 
 /// A value that differs between the log and its replay.
 #[derive(Debug, Clone, PartialEq)]
@@ -51,7 +52,19 @@ pub fn replay(records: &[StepRecord], config: &ContributionConfig) -> Result<Rep
         differ("unique_objects".into(), record.unique_objects.to_string(), unique.to_string());
         for (logged, replayed) in record.uavs.iter().zip(&uavs) {
             let name = |what: &str, uav: UavId| format!("{what} of {uav}");
-            differ(name("delta", logged.uav), format!("{:?}", logged.delta), format!("{:?}", replayed.delta));
+            let delta = match &logged.heard {
+                None => replayed.delta,
+                // Decentralised: the UAV's own Δ_i from the reports it heard, and the coordinator's beside it.
+                Some(heard) => {
+                    differ(
+                        name("central_delta", logged.uav),
+                        format!("{:?}", logged.central_delta),
+                        format!("{:?}", replayed.delta),
+                    );
+                    own_delta(logged.uav, heard, &record.uavs, previous, config)?
+                }
+            };
+            differ(name("delta", logged.uav), format!("{:?}", logged.delta), format!("{delta:?}"));
             differ(
                 name("own_score", logged.uav),
                 format!("{:?}", logged.own_score),
@@ -63,6 +76,24 @@ pub fn replay(records: &[StepRecord], config: &ContributionConfig) -> Result<Rep
         previous = &record.uavs;
     }
     Ok(report)
+}
+
+/// Δ_i(k) as UAV `uav` scored it in the decentralised mode: over the reports of `heard`, with its own
+/// previous step's pose, detections and m_i.
+fn own_delta(
+    uav: UavId,
+    heard: &[UavId],
+    now: &[UavRecord],
+    previous: &[UavRecord],
+    config: &ContributionConfig,
+) -> Result<Option<f64>, ScoreError> {
+    let steps: Vec<_> = now.iter().filter(|u| heard.contains(&u.uav)).map(UavRecord::as_step).collect();
+    let before = previous.iter().find(|p| p.uav == uav).map(|p| local::OwnPrevious {
+        pose: p.pose,
+        detections: p.found.clone(),
+        marginal: p.marginal,
+    });
+    Ok(local::own_contribution(uav, &steps, before.as_ref(), config)?.delta)
 }
 
 #[cfg(test)]
@@ -83,6 +114,8 @@ mod tests {
                 .iter()
                 .map(|&(px, c)| Detection { class: ClassId::CAR, confidence: c, point: Point3::new(px, 0.0, 0.0) })
                 .collect(),
+            heard: None,
+            central_delta: None,
         }
     }
 

@@ -29,6 +29,14 @@ pub struct UavRecord {
     /// they were recorded).
     #[serde(default, with = "compact")]
     pub found: Vec<Detection>,
+    /// In the decentralised mode: the UAVs whose reports this UAV scored its Δ_i and m_i with (itself
+    /// included; absent in the central mode, where the coordinator scores every report).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heard: Option<Vec<UavId>>,
+    /// In the decentralised mode: the Δ_i(k) the coordinator's scoring of every report gives, beside the
+    /// UAV's own `delta`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub central_delta: Option<f64>,
 }
 
 impl UavRecord {
@@ -291,6 +299,8 @@ mod tests {
                     confidence: 0.7312,
                     point: Point3::new(1.0 / 3.0, -2.5, 0.1),
                 }],
+                heard: None,
+                central_delta: None,
             }],
             wait_ms: 1.0,
             compute_ms: 0.1,

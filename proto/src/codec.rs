@@ -31,6 +31,8 @@ pub enum MessageKind {
     DetectionReport = 7,
     StepContributions = 8,
     GroundTruth = 9,
+    PeerFootprint = 10,
+    PeerStatus = 11,
 }
 
 /// A type that travels on the wire.

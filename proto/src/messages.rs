@@ -1,5 +1,6 @@
 //! Every message of the swarm, one module per direction of a link.
 
+pub mod agent_to_agent;
 pub mod agent_to_coordinator;
 pub mod agent_to_sim;
 pub mod coordinator_to_agent;
@@ -7,6 +8,7 @@ mod raw;
 pub mod sim_to_agent;
 pub mod sim_to_evaluator;
 
+pub use agent_to_agent::{GroundBox, PeerFootprint, PeerStatus};
 pub use agent_to_coordinator::{Detection, DetectionReport, MAX_DETECTIONS};
 pub use agent_to_sim::{DespawnRequest, PoseCommand, SpawnRequest};
 pub use coordinator_to_agent::{Contribution, StepContributions};

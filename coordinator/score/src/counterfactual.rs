@@ -54,7 +54,8 @@ impl DeltaMode {
         (dx * dx + dy * dy + (w * dpsi) * (w * dpsi)).sqrt()
     }
 
-    fn delta(&self, difference: f64, norm: f64) -> f64 {
+    /// Δ_i from the difference J − J_cf,i (or m_i(k) − m_i(k−1)) and the step norm.
+    pub(crate) fn delta(&self, difference: f64, norm: f64) -> f64 {
         match *self {
             DeltaMode::NormDivided { epsilon, .. } => difference / norm.max(epsilon),
             DeltaMode::Undivided => difference,
@@ -101,6 +102,25 @@ impl Default for ContributionConfig {
 }
 
 impl ContributionConfig {
+    /// Refuses a radius or an ε out of range (they would fail every step, or make Δ NaN): the field, relative
+    /// to the section, and why.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        let range = |field: &'static str, v: f64, lo: f64, hi: f64| {
+            if v.is_finite() && (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err((field, format!("{v} is outside {lo}..={hi}")))
+            }
+        };
+        range("score.match_radius_m", self.score.match_radius_m, 0.01, 100.0)?;
+        if let DeltaMode::NormDivided { yaw_weight_m_per_rad, epsilon } = self.delta {
+            range("delta.yaw_weight_m_per_rad", yaw_weight_m_per_rad, 0.0, 1e4)?;
+            // ε = 0 divides a zero step by zero.
+            range("delta.epsilon", epsilon, 1e-6, 1e3)?;
+        }
+        Ok(())
+    }
+
     /// The paper's Algorithm 1: i's previous detections as the counterfactual, Δ divided by the step norm.
     pub fn paper() -> Self {
         Self {

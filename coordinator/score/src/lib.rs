@@ -3,7 +3,8 @@
 //!
 //! - this module: the unique-object score J of one step (the paper's eq. 4, J̄ = Σ_j max_i c_ij);
 //! - [`counterfactual`]: Algorithm 1, every UAV's contribution Δ_i(k), computed incrementally, and
-//!   [`score_step`], one step as the run log keeps it.
+//!   [`score_step`], one step as the run log keeps it;
+//! - [`local`]: Algorithm 1 for one UAV from its own and its neighbours' reports (the decentralised swarm).
 //!
 //! Detections of the same class from different UAVs closer than the matching radius (2.5 m by default) are
 //! the same object. For every pair of UAVs the detections are matched one-to-one, nearest first; matches are
@@ -15,6 +16,7 @@
 
 pub mod counterfactual;
 mod grid;
+pub mod local;
 mod objects;
 mod replace;
 
@@ -66,6 +68,8 @@ pub enum ScoreError {
     DuplicateUav(UavId),
     #[error("UAV {uav}, detection {index}: {reason}")]
     BadDetection { uav: UavId, index: usize, reason: &'static str },
+    #[error("UAV {0}'s own report is not among the reports it scores")]
+    NotHeard(UavId),
 }
 
 /// One UAV's detections of one step.

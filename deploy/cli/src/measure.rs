@@ -3,6 +3,7 @@
 
 use clap::Args;
 use convcao_agent::detect::DetectorConfig;
+use convcao_agent::peers::Neighbourhood;
 use convcao_evaluation::eval_detector::EvalOptions;
 use convcao_evaluation::experiment::command::{ExperimentOptions, parse_seeds};
 use convcao_evaluation::experiment::suite::Suite;
@@ -48,6 +49,14 @@ pub struct ExperimentArgs {
     /// sign test's p-value (also in against.json; every seed's pair in against.png)
     #[arg(long)]
     against: Option<PathBuf>,
+    /// Whose reports each agent scores with in the decentralised policy: `matching` (the UAVs whose detections
+    /// can match its own) or `everyone` (the coordinator's answer bit for bit); sets [coordination] neighbours
+    #[arg(long, value_parser = neighbourhood)]
+    neighbours: Option<Neighbourhood>,
+    /// Radio range between UAVs in the decentralised policy, metres (3-D): an agent hears nothing of a UAV
+    /// farther away; sets [coordination] comm_range_m (default: unlimited)
+    #[arg(long, value_parser = comm_range)]
+    comm_range_m: Option<f64>,
     /// Worker threads, one run each at a time
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=64))]
     workers: u64,
@@ -64,6 +73,19 @@ fn seed_list(s: &str) -> Result<SeedList, String> {
     parse_seeds(s).map(SeedList)
 }
 
+fn neighbourhood(s: &str) -> Result<Neighbourhood, String> {
+    match s {
+        "matching" => Ok(Neighbourhood::Matching),
+        "everyone" => Ok(Neighbourhood::Everyone),
+        _ => Err(format!("{s:?} is not a neighbourhood: matching or everyone")),
+    }
+}
+
+fn comm_range(s: &str) -> Result<f64, String> {
+    let r: f64 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
+    if r.is_finite() && (0.1..=1e6).contains(&r) { Ok(r) } else { Err(format!("{r} m is outside 0.1..=1000000")) }
+}
+
 impl ExperimentArgs {
     pub fn options(&self) -> ExperimentOptions {
         ExperimentOptions {
@@ -77,6 +99,8 @@ impl ExperimentArgs {
             out: self.out.clone(),
             reuse: self.reuse.clone(),
             against: self.against.clone(),
+            neighbours: self.neighbours,
+            comm_range_m: self.comm_range_m,
             workers: self.workers as usize,
             quiet: self.quiet,
         }

@@ -7,9 +7,11 @@
 //! decides, and the simulator takes the commands and advances.
 
 use crate::Policy;
+use crate::decentralised::Exchange;
 use crate::semi_exhaustive;
 use anyhow::{Context, bail};
 use convcao_agent::detect::{BoxDetection, Detector, DetectorError, OnnxDetector};
+use convcao_agent::peers::{CoordinationMode, Peers};
 use convcao_agent::{AgentNode, FrameOutcome};
 use convcao_coordinator::lockstep::Lockstep as Coordinator;
 use convcao_coordinator::runlog::StepRecord;
@@ -68,6 +70,14 @@ pub fn fly(file: &SwarmFile, policy: Policy, detector: &SharedDetector) -> anyho
         coordinator.on_liveliness(&alive, true);
         sim.spawn(uav, SpawnRequest { uav, slot: None, start: None }, &keys.spawn(uav));
     }
+    // The decentralised swarm: every agent scores its own share; the coordinator's lockstep is then the
+    // recorder's, scoring every report for the run log's J.
+    let decentralised =
+        policy == Policy::ConvCaoDecentralised || file.coordination.mode == CoordinationMode::Decentralised;
+    let mut exchange = decentralised.then(|| {
+        let peers = (0..run.uavs).map(|id| Peers::new(UavId(id), file.coordinator, file.coordination.neighbours));
+        Exchange::new(file.coordination, peers.collect())
+    });
     let mut records = Vec::with_capacity(run.steps as usize);
     for _ in 0..run.steps {
         sim.apply_boundary();
@@ -76,12 +86,16 @@ pub fn fly(file: &SwarmFile, policy: Policy, detector: &SharedDetector) -> anyho
         if coordinator.tick(&sim.tick(&live), Instant::now())?.is_some() {
             bail!("the coordinator scored a step before its reports (a bug of the in-process lockstep)");
         }
+        let mut reports = Vec::with_capacity(nodes.len());
         for node in nodes.iter_mut() {
             let uav = node.uav();
             let frame = sim.frame_of(uav, &objects).context("a UAV of the run is not in the world")?;
             match node.on_frame(&frame) {
                 // A refused report is counted in the coordinator's refusals, as over Zenoh.
                 FrameOutcome::Report(report) => {
+                    if exchange.is_some() {
+                        reports.push(report.clone());
+                    }
                     coordinator.report(uav, report, &keys.detections(uav));
                 }
                 other => bail!("{uav} did not report its frame: {other:?}"),
@@ -90,9 +104,17 @@ pub fn fly(file: &SwarmFile, policy: Policy, detector: &SharedDetector) -> anyho
         if !coordinator.ready() {
             bail!("step {}: the coordinator still waits for {:?}", coordinator.next_step(), coordinator.waiting());
         }
-        let scored = coordinator.score(Instant::now())?.context("no step was open")?;
-        for node in nodes.iter_mut() {
-            node.on_contributions(&scored.message);
+        let mut scored = coordinator.score(Instant::now())?.context("no step was open")?;
+        match exchange.as_mut() {
+            Some(exchange) => {
+                let messages = exchange.step(&reports, &mut scored.record)?;
+                for (node, message) in nodes.iter_mut().zip(&messages) {
+                    node.on_contributions(message);
+                }
+            }
+            None => nodes.iter_mut().for_each(|node| {
+                node.on_contributions(&scored.message);
+            }),
         }
         let commands = match policy {
             Policy::SemiExhaustive => semi_exhaustive::step(&mut nodes, &sim, &objects, file)?,

@@ -4,6 +4,7 @@
 //! bit. Under ConvCAO or one of the baselines it is compared with ([`Policy`]); the centralised one,
 //! [`semi_exhaustive`], can only run here, where every candidate configuration can be rendered.
 
+pub mod decentralised;
 pub mod fly;
 pub mod semi_exhaustive;
 
@@ -23,6 +24,10 @@ pub enum Policy {
     /// (`ContributionConfig::paper`, `CaoParams::paper`) — the previous default, for comparison.
     #[serde(rename = "convcao-paper")]
     ConvCaoPaper,
+    /// Algorithms 1 + 2 without a coordinator: every agent scores its own Δ_i from its neighbours' reports
+    /// (`[coordination] mode = "decentralised"`; its `neighbours` and `comm_range_m` as the run file says).
+    #[serde(rename = "convcao-decentralised")]
+    ConvCaoDecentralised,
     /// Every UAV holds its start pose.
     Stay,
     /// Every UAV moves to a uniformly chosen valid candidate, drawn as Algorithm 2 draws them.
@@ -36,6 +41,7 @@ impl Policy {
         match self {
             Policy::ConvCao => "convcao",
             Policy::ConvCaoPaper => "convcao-paper",
+            Policy::ConvCaoDecentralised => "convcao-decentralised",
             Policy::Stay => "stay",
             Policy::RandomWalk => "random-walk",
             Policy::SemiExhaustive => "semi-exhaustive",
@@ -46,6 +52,7 @@ impl Policy {
         match self {
             Policy::ConvCao => "ConvCAO",
             Policy::ConvCaoPaper => "ConvCAO, paper form",
+            Policy::ConvCaoDecentralised => "ConvCAO, decentralised",
             Policy::Stay => "stay",
             Policy::RandomWalk => "random walk",
             Policy::SemiExhaustive => "semi-exhaustive",
@@ -54,14 +61,20 @@ impl Policy {
 }
 
 impl Policy {
-    pub const ALL: [Policy; 5] =
-        [Policy::ConvCao, Policy::ConvCaoPaper, Policy::Stay, Policy::RandomWalk, Policy::SemiExhaustive];
+    pub const ALL: [Policy; 6] = [
+        Policy::ConvCao,
+        Policy::ConvCaoPaper,
+        Policy::ConvCaoDecentralised,
+        Policy::Stay,
+        Policy::RandomWalk,
+        Policy::SemiExhaustive,
+    ];
 
     /// How each UAV's own node steers under this policy (the semi-exhaustive search steers them all from
     /// outside, so its nodes hold).
     pub fn steering(self) -> Steering {
         match self {
-            Policy::ConvCao | Policy::ConvCaoPaper => Steering::ConvCao,
+            Policy::ConvCao | Policy::ConvCaoPaper | Policy::ConvCaoDecentralised => Steering::ConvCao,
             Policy::RandomWalk => Steering::RandomWalk,
             Policy::Stay | Policy::SemiExhaustive => Steering::Stay,
         }

@@ -7,6 +7,7 @@
 use convcao_agent::AgentFile;
 use convcao_agent::detect::DetectorConfig;
 use convcao_agent::detect::localise::LocaliseConfig;
+use convcao_agent::peers::CoordinationSection;
 use convcao_agent::{CaoParams, ConstraintConfig};
 use convcao_coordinator::CoordinatorFile;
 use convcao_coordinator::runlog::RunLogSection;
@@ -35,6 +36,8 @@ pub struct SwarmFile {
     pub constraints: ConstraintConfig,
     pub detector: DetectorConfig,
     pub localise: LocaliseConfig,
+    /// Who scores the step: the coordinator, or every agent its own share (`[coordination] mode`).
+    pub coordination: CoordinationSection,
 }
 
 impl SwarmFile {
@@ -95,6 +98,8 @@ impl SwarmFile {
             constraints: self.constraints,
             detector: self.detector.clone(),
             localise: self.localise,
+            coordination: self.coordination,
+            coordinator: self.coordinator,
         }
     }
 

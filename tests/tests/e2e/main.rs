@@ -6,6 +6,7 @@ mod bad_input;
 mod cli;
 mod convergence;
 mod coordinator_restart;
+mod decentralised;
 mod experiment;
 mod kill_agent;
 mod scale;

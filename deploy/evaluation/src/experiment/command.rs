@@ -6,6 +6,7 @@ use super::suite::{self, Suite};
 use super::{Condition, plots};
 use super::{against, against_plot, reuse};
 use anyhow::{Context, bail};
+use convcao_agent::peers::Neighbourhood;
 use convcao_in_process::Policy;
 use convcao_run_file::SwarmFile;
 use std::path::{Path, PathBuf};
@@ -29,6 +30,9 @@ pub struct ExperimentOptions {
     pub reuse: Option<PathBuf>,
     /// An earlier experiment's j.csv (or its directory) to pair every condition's runs with, seed by seed.
     pub against: Option<PathBuf>,
+    /// Over the run file's `[coordination]`: whose reports an agent scores with, and the radio range.
+    pub neighbours: Option<Neighbourhood>,
+    pub comm_range_m: Option<f64>,
     /// Worker threads, one run each at a time.
     pub workers: usize,
     pub quiet: bool,
@@ -57,6 +61,12 @@ pub fn parse_seeds(s: &str) -> Result<Vec<u64>, String> {
 pub fn run(args: &ExperimentOptions) -> anyhow::Result<()> {
     let mut base = SwarmFile::load_or_default(args.config.as_deref())?;
     base.resolve_model_path()?;
+    if let Some(n) = args.neighbours {
+        base.coordination.neighbours = n;
+    }
+    if let Some(r) = args.comm_range_m {
+        base.coordination.comm_range_m = Some(r);
+    }
     let conditions = match (args.suite, args.policy) {
         (Some(suite), _) => suite.conditions(),
         (None, Some(policy)) => {

@@ -32,6 +32,7 @@ fn color(policy: Policy) -> RGBColor {
     match policy {
         Policy::ConvCao => RGBColor(20, 60, 170),
         Policy::ConvCaoPaper => RGBColor(60, 170, 220),
+        Policy::ConvCaoDecentralised => RGBColor(40, 150, 90),
         Policy::Stay => RGBColor(120, 120, 120),
         Policy::RandomWalk => RGBColor(230, 140, 30),
         Policy::SemiExhaustive => RGBColor(200, 30, 60),
@@ -39,8 +40,14 @@ fn color(policy: Policy) -> RGBColor {
 }
 
 /// The order the baselines are drawn and listed in.
-const SHOWN: [Policy; 5] =
-    [Policy::ConvCao, Policy::SemiExhaustive, Policy::ConvCaoPaper, Policy::RandomWalk, Policy::Stay];
+const SHOWN: [Policy; 6] = [
+    Policy::ConvCao,
+    Policy::ConvCaoDecentralised,
+    Policy::SemiExhaustive,
+    Policy::ConvCaoPaper,
+    Policy::RandomWalk,
+    Policy::Stay,
+];
 
 /// Every figure the runs allow, written into `out`; their file names.
 pub fn all(out: &Path, runs: &[ConditionRuns]) -> anyhow::Result<Vec<&'static str>> {

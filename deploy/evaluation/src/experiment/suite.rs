@@ -92,9 +92,13 @@ pub fn run_file(base: &SwarmFile, condition: &Condition, seed: u64) -> SwarmFile
     file.run.uavs = condition.uavs;
     file.run.steps = condition.steps;
     file.run.seed = seed;
-    if condition.policy == Policy::ConvCaoPaper {
-        file.coordinator = convcao_score::ContributionConfig::paper();
-        file.algorithm = convcao_agent::CaoParams::paper();
+    match condition.policy {
+        Policy::ConvCaoPaper => {
+            file.coordinator = convcao_score::ContributionConfig::paper();
+            file.algorithm = convcao_agent::CaoParams::paper();
+        }
+        Policy::ConvCaoDecentralised => file.coordination.mode = convcao_agent::peers::CoordinationMode::Decentralised,
+        _ => {}
     }
     file
 }

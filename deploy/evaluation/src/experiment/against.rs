@@ -169,7 +169,7 @@ mod tests {
     use convcao_in_process::Policy;
 
     fn runs(policy: Policy, finals: &[(u64, f64)]) -> ConditionRuns {
-        let condition = Condition { policy, area: 3, uavs: 4, steps: 60, seeds: finals.iter().map(|f| f.0).collect() };
+        let condition = Condition::new(policy, 3, 4, 60, finals.iter().map(|f| f.0).collect());
         ConditionRuns { condition, runs: finals.iter().map(|&(s, j)| RunSummary::from_j(s, vec![j; 60])).collect() }
     }
 

@@ -70,7 +70,7 @@ pub fn run(args: &ExperimentOptions) -> anyhow::Result<()> {
     let conditions = match (args.suite, args.policy) {
         (Some(suite), _) => suite.conditions(),
         (None, Some(policy)) => {
-            vec![Condition { policy, area: args.area, uavs: args.uavs, steps: args.steps, seeds: args.seeds.clone() }]
+            vec![Condition::new(policy, args.area, args.uavs, args.steps, args.seeds.clone())]
         }
         (None, None) => bail!("give --suite or --policy"),
     };

@@ -26,12 +26,21 @@ pub struct Condition {
     pub uavs: u32,
     pub steps: u64,
     pub seeds: Vec<u64>,
+    /// The radio range between UAVs, whole metres (`[coordination] comm_range_m`); `None`: as the run file says.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub comm_range_m: Option<u32>,
 }
 
 impl Condition {
-    /// The condition's directory name, e.g. `convcao-a1-n4`.
+    pub fn new(policy: Policy, area: u8, uavs: u32, steps: u64, seeds: Vec<u64>) -> Self {
+        Self { policy, area, uavs, steps, seeds, comm_range_m: None }
+    }
+
+    /// The condition's directory name, e.g. `convcao-a1-n4`, or `convcao-decentralised-a1-n4-r40` with a
+    /// radio range.
     pub fn id(&self) -> String {
-        format!("{}-a{}-n{}", self.policy.name(), self.area, self.uavs)
+        let range = self.comm_range_m.map_or(String::new(), |r| format!("-r{r}"));
+        format!("{}-a{}-n{}{range}", self.policy.name(), self.area, self.uavs)
     }
 }
 

@@ -40,14 +40,8 @@ fn color(policy: Policy) -> RGBColor {
 }
 
 /// The order the baselines are drawn and listed in.
-const SHOWN: [Policy; 6] = [
-    Policy::ConvCao,
-    Policy::ConvCaoDecentralised,
-    Policy::SemiExhaustive,
-    Policy::ConvCaoPaper,
-    Policy::RandomWalk,
-    Policy::Stay,
-];
+const SHOWN: [Policy; 5] =
+    [Policy::ConvCao, Policy::SemiExhaustive, Policy::ConvCaoPaper, Policy::RandomWalk, Policy::Stay];
 
 /// Every figure the runs allow, written into `out`; their file names.
 pub fn all(out: &Path, runs: &[ConditionRuns]) -> anyhow::Result<Vec<&'static str>> {
@@ -77,7 +71,76 @@ pub fn all(out: &Path, runs: &[ConditionRuns]) -> anyhow::Result<Vec<&'static st
         save(render(900, 480, |area| by_size(&sizes).draw(area))?, "fig7-sizes.png")?;
         save(render(900, 480, |area| violins(&sizes).draw(area))?, "fig8-violin.png")?;
     }
+    if let Some(image) = comm_range(runs)? {
+        save(image, "fig9-comm-range.png")?;
+    }
     Ok(written)
+}
+
+/// The limited-communication figure: per area and swarm size, the decentralised swarm's mean final J (± std)
+/// against the radio range, with the central swarm and the decentralised one of unlimited range on the same
+/// seeds as lines across. `None` without radio-range conditions.
+fn comm_range(runs: &[ConditionRuns]) -> anyhow::Result<Option<Image>> {
+    let limited =
+        |c: &&ConditionRuns| c.condition.policy == Policy::ConvCaoDecentralised && c.condition.comm_range_m.is_some();
+    let mut panels_of: Vec<(u8, u32)> =
+        runs.iter().filter(limited).map(|c| (c.condition.area, c.condition.uavs)).collect();
+    panels_of.sort();
+    panels_of.dedup();
+    if panels_of.is_empty() {
+        return Ok(None);
+    }
+    let top = runs.iter().map(|c| c.final_j()).map(|(m, s)| m + s);
+    let (_, hi) = span(top);
+    let image = render(900, 380 * panels_of.len().div_ceil(2) as u32, |area| {
+        let cells = panels(area, panels_of.len(), 2);
+        for (&(a, n), cell) in panels_of.iter().zip(&cells) {
+            let here = |c: &&ConditionRuns| c.condition.area == a && c.condition.uavs == n;
+            let mut points: Vec<(f64, f64, f64)> = runs
+                .iter()
+                .filter(here)
+                .filter(limited)
+                .map(|c| {
+                    let (m, sd) = c.final_j();
+                    (c.condition.comm_range_m.unwrap_or(0) as f64, m, sd)
+                })
+                .collect();
+            points.sort_by(|p, q| p.0.total_cmp(&q.0));
+            let (x0, x1) = (0.0, points[points.len() - 1].0 * 1.1);
+            let title = format!("area #{a}, {n} UAVs: final J against the radio range");
+            let mut chart = LineChart::new(
+                title,
+                Axis::new("radio range between UAVs, m", (x0, x1)),
+                Axis::new("final J (mean of the last 50 steps)", (0.0, hi * 1.05)),
+            );
+            let across = |p: Policy, label: &str, color: RGBColor| {
+                let found =
+                    runs.iter().filter(here).find(|c| c.condition.policy == p && c.condition.comm_range_m.is_none());
+                found.map(|c| {
+                    let (m, _) = c.final_j();
+                    Series::line(format!("{label} ({} runs)", c.runs.len()), color, vec![(x0, m), (x1, m)])
+                })
+            };
+            chart.series.extend(across(Policy::ConvCao, "central", color(Policy::ConvCao)));
+            chart.series.extend(across(
+                Policy::ConvCaoDecentralised,
+                "decentralised, unlimited range",
+                RGBColor(150, 150, 150),
+            ));
+            chart.series.push(
+                Series::line(
+                    "decentralised, mean ± std",
+                    color(Policy::ConvCaoDecentralised),
+                    points.iter().map(|p| (p.0, p.1)).collect(),
+                )
+                .with_band(points.iter().map(|p| (p.0, (p.1 - p.2).max(0.0), p.1 + p.2)).collect(), 0.15)
+                .with_dots(4),
+            );
+            chart.draw(cell)?;
+        }
+        Ok(())
+    })?;
+    Ok(Some(image))
 }
 
 /// A condition's mean J(k) as a line, with its ± std band when `band`.

@@ -3,7 +3,7 @@
 //! development seeds, is hand-written in `docs/EXPERIMENTS.md`, not here: a report states what its runs measured.
 
 use super::FINAL_STEPS;
-use super::report::{ConditionRuns, area_figures};
+use super::report::{ConditionRuns, area_figures, paired_ratio};
 use convcao_in_process::Policy;
 use std::fmt::Write;
 
@@ -45,6 +45,72 @@ fn climb_note(all: &[ConditionRuns]) -> Option<String> {
             rows.join("; ")
         )
     })
+}
+
+/// The limited-communication table: per area and swarm size, the decentralised swarm's final J at each radio
+/// range against the central swarm's on the same seeds, and the range below which it loses more than 5 %.
+/// `None` without radio-range conditions.
+fn comm_range_section(all: &[ConditionRuns]) -> Option<String> {
+    let decentralised = |c: &&ConditionRuns| c.condition.policy == Policy::ConvCaoDecentralised;
+    let mut cells: Vec<(u8, u32)> = all
+        .iter()
+        .filter(decentralised)
+        .filter(|c| c.condition.comm_range_m.is_some())
+        .map(|c| (c.condition.area, c.condition.uavs))
+        .collect();
+    cells.sort();
+    cells.dedup();
+    if cells.is_empty() {
+        return None;
+    }
+    let mut s = String::from(
+        "## Limited communication\n\nNo coordinator: every agent scores its own Δ_i from the reports of the UAVs whose \
+         detections can match its own, and hears nothing of a UAV beyond the radio range R. Each cell: mean final J, \
+         and the median per-seed ratio to the central swarm on the same seeds.\n\n| area | UAVs | central |",
+    );
+    let mut ranges: Vec<u32> = all.iter().filter_map(|c| c.condition.comm_range_m).collect();
+    ranges.sort();
+    ranges.dedup();
+    ranges.reverse();
+    for r in &ranges {
+        let _ = write!(s, " R = {r} m |");
+    }
+    s.push_str(" unlimited | loses > 5 % below |\n|");
+    s.push_str(&" --- |".repeat(ranges.len() + 5));
+    s.push('\n');
+    let mut sentences = Vec::new();
+    for (area, uavs) in cells {
+        let here = |c: &&ConditionRuns| c.condition.area == area && c.condition.uavs == uavs;
+        let Some(central) = all.iter().filter(here).find(|c| c.condition.policy == Policy::ConvCao) else { continue };
+        let at = |r: Option<u32>| all.iter().filter(here).filter(decentralised).find(|c| c.condition.comm_range_m == r);
+        let cell = |c: Option<&ConditionRuns>| {
+            c.map_or("—".to_string(), |c| {
+                let (ratio, n) = paired_ratio(c, central);
+                format!("{:.2} ({ratio:.2}, {n} seeds)", c.final_j().0)
+            })
+        };
+        let _ = write!(s, "| #{area} | {uavs} | {:.2} |", central.final_j().0);
+        for r in &ranges {
+            let _ = write!(s, " {} |", cell(at(Some(*r))));
+        }
+        // The smallest range from which on every wider one keeps at least 95 % of the central J.
+        let mut keeps = None;
+        for r in &ranges {
+            match at(Some(*r)) {
+                Some(c) if paired_ratio(c, central).0 >= 0.95 => keeps = Some(*r),
+                _ => break,
+            }
+        }
+        let threshold = match keeps {
+            Some(r) if Some(&r) == ranges.last() => format!("below {r} m at most"),
+            Some(r) => format!("{r} m"),
+            None => format!("every range up to {} m", ranges.first().copied().unwrap_or(0)),
+        };
+        let _ = writeln!(s, " {} | {threshold} |", cell(at(None)));
+        sentences.push(format!("area #{area} with {uavs} UAVs: {threshold}"));
+    }
+    let _ = writeln!(s, "\nWhere the swarm loses more than 5 % of the central J: {}.\n", sentences.join("; "));
+    Some(s)
 }
 
 /// One sentence per area reading its row of the table: where ConvCAO ends, against each baseline it was flown
@@ -138,6 +204,9 @@ pub fn render(all: &[ConditionRuns], reuse_note: Option<&str>, figures: &[&str])
     if let Some(note) = climb_note(all) {
         let _ = writeln!(s, "{note}\n");
     }
+    if let Some(section) = comm_range_section(all) {
+        s.push_str(&section);
+    }
     let _ = writeln!(s, "## Every condition\n");
     let _ = writeln!(s, "| condition | policy | area | UAVs | steps | runs | final J, mean ± std | climb |");
     let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- |");
@@ -167,6 +236,10 @@ pub fn render(all: &[ConditionRuns], reuse_note: Option<&str>, figures: &[&str])
         ("fig6-density.png", "Fig. 6: where the UAVs spent their last 100 steps, all runs"),
         ("fig7-sizes.png", "Fig. 7: J(k) over area #1 for each swarm size, mean ± std over runs"),
         ("fig8-violin.png", "Fig. 8: J over the last 100 steps of every run, per swarm size"),
+        (
+            "fig9-comm-range.png",
+            "Limited communication: the decentralised swarm's final J against the radio range between UAVs",
+        ),
     ] {
         if figures.contains(&file) {
             let _ = writeln!(s, "![{caption}]({file})\n\n*{caption}.*\n");
@@ -189,7 +262,7 @@ mod tests {
     /// J rising linearly from `start` to `end` over 200 steps.
     fn ramp(policy: Policy, start: f64, end: f64) -> ConditionRuns {
         let j: Vec<f64> = (0..200).map(|k| start + (end - start) * k as f64 / 199.0).collect();
-        let condition = Condition { policy, area: 2, uavs: 4, steps: 200, seeds: vec![0] };
+        let condition = Condition::new(policy, 2, 4, 200, vec![0]);
         ConditionRuns { condition, runs: vec![RunSummary::from_j(0, j)] }
     }
 
@@ -228,5 +301,31 @@ mod tests {
         // The first 10 steps' mean over the last 50's: 90.45 / 107.54 and 51.13 / 93.84.
         assert!(note.contains("at 84 % of its final J, ConvCAO's at 54 %"), "{note}");
         assert!(note.contains("Of the 1 area(s) where both flew, the semi-exhaustive search ends above ConvCAO on 1 and climbs less on 1"), "{note}");
+    }
+
+    #[test]
+    fn the_comm_range_table_names_the_range_below_which_the_swarm_loses_five_percent() {
+        let flat = |policy, r: Option<u32>, j: f64| {
+            let mut c = ramp(policy, j, j);
+            c.condition.comm_range_m = r;
+            c
+        };
+        assert_eq!(comm_range_section(&[flat(Policy::ConvCao, None, 100.0)]), None, "no radio range flown");
+        let all = [
+            flat(Policy::ConvCao, None, 100.0),
+            flat(Policy::ConvCaoDecentralised, None, 99.0),
+            flat(Policy::ConvCaoDecentralised, Some(160), 98.0),
+            flat(Policy::ConvCaoDecentralised, Some(80), 96.0),
+            flat(Policy::ConvCaoDecentralised, Some(40), 90.0),
+            flat(Policy::ConvCaoDecentralised, Some(20), 97.0),
+        ];
+        let section = comm_range_section(&all).expect("a section");
+        assert!(section.contains("| R = 160 m | R = 80 m | R = 40 m | R = 20 m | unlimited |"), "{section}");
+        // 40 m loses 10 %: the range is 80 m, though 20 m happens to do better again.
+        assert!(
+            section.contains("| #2 | 4 | 100.00 | 98.00 (0.98, 1 seeds) | 96.00 (0.96, 1 seeds) | 90.00"),
+            "{section}"
+        );
+        assert!(section.contains("area #2 with 4 UAVs: 80 m"), "{section}");
     }
 }

@@ -138,7 +138,7 @@ mod tests {
     use super::*;
 
     fn condition(policy: Policy, seeds: Vec<u64>, steps: u64) -> Condition {
-        Condition { policy, area: 1, uavs: 4, steps, seeds }
+        Condition::new(policy, 1, 4, steps, seeds)
     }
 
     #[test]

@@ -26,7 +26,13 @@ pub enum Suite {
     /// Every figure and the report in a few minutes: the same conditions on 2 seeds and 40 steps
     /// (semi-exhaustive on one seed of area #1).
     Quick,
+    /// Limited communication: the decentralised swarm with radio ranges of 20, 40, 80 and 160 m and unlimited,
+    /// against the central swarm on the same seeds: 4 and 8 UAVs over areas #1 and #2, 20 seeds, 200 steps.
+    CommRange,
 }
+
+/// The radio ranges of [`Suite::CommRange`], metres.
+pub const COMM_RANGES_M: [u32; 4] = [20, 40, 80, 160];
 
 impl std::str::FromStr for Suite {
     type Err = String;
@@ -35,7 +41,8 @@ impl std::str::FromStr for Suite {
         match s {
             "paper" => Ok(Suite::Paper),
             "quick" => Ok(Suite::Quick),
-            _ => Err(format!("{s:?} is not a suite: paper or quick")),
+            "comm-range" => Ok(Suite::CommRange),
+            _ => Err(format!("{s:?} is not a suite: paper, quick or comm-range")),
         }
     }
 }
@@ -45,23 +52,40 @@ impl Suite {
         let (steps, seeds, semi, sizes) = match self {
             Suite::Paper => (200, 40, [10, 10, 10], 20),
             Suite::Quick => (40, 2, [1, 0, 0], 2),
+            Suite::CommRange => return comm_range_conditions(),
         };
         let mut out = Vec::new();
         for area in 1..=3u8 {
             for policy in [Policy::ConvCao, Policy::Stay, Policy::RandomWalk, Policy::ConvCaoPaper] {
-                out.push(Condition { policy, area, uavs: 4, steps, seeds: (0..seeds).collect() });
+                out.push(Condition::new(policy, area, 4, steps, (0..seeds).collect()));
             }
             let n = semi[area as usize - 1];
             if n > 0 {
-                out.push(Condition { policy: Policy::SemiExhaustive, area, uavs: 4, steps, seeds: (0..n).collect() });
+                out.push(Condition::new(Policy::SemiExhaustive, area, 4, steps, (0..n).collect()));
             }
         }
         let sizes_flown = if self == Suite::Paper { vec![2, 3, 5, 6] } else { vec![2, 3] };
         for uavs in sizes_flown {
-            out.push(Condition { policy: Policy::ConvCao, area: 1, uavs, steps, seeds: (0..sizes).collect() });
+            out.push(Condition::new(Policy::ConvCao, 1, uavs, steps, (0..sizes).collect()));
         }
         out
     }
+}
+
+fn comm_range_conditions() -> Vec<Condition> {
+    let seeds: Vec<u64> = (0..20).collect();
+    let mut out = Vec::new();
+    for area in [1, 2] {
+        for uavs in [4, 8] {
+            out.push(Condition::new(Policy::ConvCao, area, uavs, 200, seeds.clone()));
+            out.push(Condition::new(Policy::ConvCaoDecentralised, area, uavs, 200, seeds.clone()));
+            for r in COMM_RANGES_M {
+                let limited = Condition::new(Policy::ConvCaoDecentralised, area, uavs, 200, seeds.clone());
+                out.push(Condition { comm_range_m: Some(r), ..limited });
+            }
+        }
+    }
+    out
 }
 
 /// One run to do.
@@ -99,6 +123,9 @@ pub fn run_file(base: &SwarmFile, condition: &Condition, seed: u64) -> SwarmFile
         }
         Policy::ConvCaoDecentralised => file.coordination.mode = convcao_agent::peers::CoordinationMode::Decentralised,
         _ => {}
+    }
+    if let Some(r) = condition.comm_range_m {
+        file.coordination.comm_range_m = Some(r as f64);
     }
     file
 }

@@ -13,7 +13,7 @@
 //! scored by the same code. Plain data in, plain data out: the shell carries the messages.
 
 use convcao_process::config::{ConfigError, check_range};
-use convcao_proto::messages::{Contribution, DetectionReport, PeerFootprint, PeerStatus, StepContributions};
+use convcao_proto::messages::{Contribution, DetectionReport, GroundBox, PeerFootprint, PeerStatus, StepContributions};
 use convcao_proto::{MonitorPose, UavId};
 use convcao_score::local::{self, OwnPrevious};
 use convcao_score::{ContributionConfig, ScoreError, UavStep};
@@ -38,6 +38,10 @@ pub enum Neighbourhood {
     /// paper's counterfactual).
     #[default]
     Matching,
+    /// The UAVs linked to it by a chain of such neighbours: every UAV whose detections can join a group that
+    /// holds one of its own, so its m_i is the coordinator's (a chain through a UAV it does not hear is what
+    /// makes [`Neighbourhood::Matching`] differ).
+    Connected,
     /// Every UAV it can hear: the coordinator's answer, bit for bit, within unlimited range.
     Everyone,
 }
@@ -119,22 +123,46 @@ impl Peers {
         let mut ids: Vec<UavId> = match self.neighbourhood {
             Neighbourhood::Everyone => others.map(|f| f.uav).collect(),
             Neighbourhood::Matching => {
-                let mut mine = local::extent(&own.detections);
-                // Under the paper's counterfactual i's detections of k − 1 are scored against the others' of k.
-                if self.contribution.counterfactual == convcao_score::Counterfactual::PreviousDetections {
-                    let before = self.previous_of(own.step).and_then(|p| local::extent(&p.detections));
-                    mine = match (mine, before) {
-                        (Some(a), Some(b)) => Some(local::union(a, b)),
-                        (a, b) => a.or(b),
-                    };
-                }
+                let mine = self.own_extent(own);
                 let extents: Vec<_> = others.map(|f| (f.uav, f.detections)).collect();
                 local::neighbours(mine, &extents, self.contribution.score.match_radius_m)
+            }
+            Neighbourhood::Connected => {
+                let radius = self.contribution.score.match_radius_m;
+                let mut reached: Vec<GroundBox> = self.own_extent(own).into_iter().collect();
+                let mut rest: Vec<&PeerFootprint> = others.filter(|f| f.detections.is_some()).collect();
+                let mut ids = Vec::new();
+                // Breadth first over "their detections can match": each round adds the UAVs near any reached.
+                loop {
+                    let (near, far): (Vec<&PeerFootprint>, Vec<&PeerFootprint>) = rest.into_iter().partition(|f| {
+                        f.detections.is_some_and(|e| reached.iter().any(|r| local::within(r, &e, radius)))
+                    });
+                    if near.is_empty() {
+                        break;
+                    }
+                    reached.extend(near.iter().filter_map(|f| f.detections));
+                    ids.extend(near.iter().map(|f| f.uav));
+                    rest = far;
+                }
+                ids
             }
         };
         ids.sort();
         ids.dedup();
         ids
+    }
+
+    /// Where its detections lie: those of step k, and of k − 1 under the paper's counterfactual (which scores
+    /// i's detections of k − 1 against the others' of k).
+    fn own_extent(&self, own: &DetectionReport) -> Option<GroundBox> {
+        let now = local::extent(&own.detections);
+        if self.contribution.counterfactual != convcao_score::Counterfactual::PreviousDetections {
+            return now;
+        }
+        match (now, self.previous_of(own.step).and_then(|p| local::extent(&p.detections))) {
+            (Some(a), Some(b)) => Some(local::union(a, b)),
+            (a, b) => a.or(b),
+        }
     }
 
     fn previous_of(&self, step: u64) -> Option<&OwnPrevious> {
@@ -215,6 +243,12 @@ mod tests {
         let mut matching = Peers::new(UavId(0), ContributionConfig::default(), Neighbourhood::Matching);
         let mut everyone = Peers::new(UavId(0), ContributionConfig::default(), Neighbourhood::Everyone);
         assert_eq!(matching.to_hear(&step(0)[0], &footprints), vec![UavId(1)]);
+        // A chain 0 – 1 – 3 (3 within the radius of 1, not of 0): only the connected neighbourhood hears 3.
+        let chain = [report(0, 0, &[(0.0, 0.0)]), report(1, 0, &[(2.0, 0.0)]), report(3, 0, &[(4.0, 0.0)])];
+        let chained: Vec<PeerFootprint> = chain.iter().chain(&step(0)[2..]).map(Peers::footprint).collect();
+        assert_eq!(matching.to_hear(&chain[0], &chained), vec![UavId(1)]);
+        let connected = Peers::new(UavId(0), ContributionConfig::default(), Neighbourhood::Connected);
+        assert_eq!(connected.to_hear(&chain[0], &chained), vec![UavId(1), UavId(3)]);
         assert_eq!(everyone.to_hear(&step(0)[0], &footprints), vec![UavId(1), UavId(2)]);
         for k in 0..2 {
             let s = step(k);

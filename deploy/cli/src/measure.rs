@@ -51,7 +51,8 @@ pub struct ExperimentArgs {
     #[arg(long)]
     against: Option<PathBuf>,
     /// Whose reports each agent scores with in the decentralised policy: `matching` (the UAVs whose detections
-    /// can match its own) or `everyone` (the coordinator's answer bit for bit); sets [coordination] neighbours
+    /// can match its own), `connected` (and those linked to it by a chain of such) or `everyone`; sets
+    /// [coordination] neighbours
     #[arg(long, value_parser = neighbourhood)]
     neighbours: Option<Neighbourhood>,
     /// Radio range between UAVs in the decentralised policy, metres (3-D): an agent hears nothing of a UAV
@@ -77,8 +78,9 @@ fn seed_list(s: &str) -> Result<SeedList, String> {
 fn neighbourhood(s: &str) -> Result<Neighbourhood, String> {
     match s {
         "matching" => Ok(Neighbourhood::Matching),
+        "connected" => Ok(Neighbourhood::Connected),
         "everyone" => Ok(Neighbourhood::Everyone),
-        _ => Err(format!("{s:?} is not a neighbourhood: matching or everyone")),
+        _ => Err(format!("{s:?} is not a neighbourhood: matching, connected or everyone")),
     }
 }
 

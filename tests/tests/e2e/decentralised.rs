@@ -1,7 +1,8 @@
 //! The decentralised swarm in-process (no coordinator: every agent scores its own Δ_i from the reports it
 //! hears). With every agent hearing every other it is the central swarm, bit for bit — J(k), every Δ_i(k) and
 //! every pose — on the main job's seed and three more fixed here; hearing only the UAVs whose detections can
-//! match its own, each agent's Δ_i replays from the reports it heard; a short radio range hears fewer.
+//! match its own, each agent's Δ_i replays from the reports it heard; hearing the chains of such neighbours too,
+//! each Δ_i is the coordinator's; a short radio range hears fewer.
 
 use convcao_agent::peers::Neighbourhood;
 use convcao_coordinator::runlog::StepRecord;
@@ -54,4 +55,13 @@ fn hearing_everyone_is_the_central_swarm_bit_for_bit_and_neighbours_replay() {
         heard(&records)
     );
     assert!(records.iter().all(|r| r.uavs.len() == 4), "every UAV scored every step");
+    // Hearing the chains of matching neighbours as well, each Δ_i is the one the coordinator gives.
+    let connected = fly(&file(0, Neighbourhood::Connected, None), Policy::ConvCaoDecentralised, &detector).unwrap();
+    let own_and_central: Vec<_> = connected
+        .iter()
+        .flat_map(|r| &r.uavs)
+        .map(|u| (u.delta.map(f64::to_bits), u.central_delta.map(f64::to_bits)))
+        .collect();
+    assert!(own_and_central.iter().all(|(own, central)| own == central), "{own_and_central:?}");
+    assert!(heard(&connected) >= heard(&records));
 }

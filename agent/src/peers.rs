@@ -36,11 +36,11 @@ pub enum CoordinationMode {
 pub enum Neighbourhood {
     /// The UAVs whose detections lie within the match radius of its own (of step k, and of k − 1 under the
     /// paper's counterfactual).
-    #[default]
     Matching,
     /// The UAVs linked to it by a chain of such neighbours: every UAV whose detections can join a group that
     /// holds one of its own, so its m_i is the coordinator's (a chain through a UAV it does not hear is what
     /// makes [`Neighbourhood::Matching`] differ).
+    #[default]
     Connected,
     /// Every UAV it can hear: the coordinator's answer, bit for bit, within unlimited range.
     Everyone,
@@ -60,7 +60,7 @@ pub struct CoordinationSection {
 
 impl Default for CoordinationSection {
     fn default() -> Self {
-        Self { mode: CoordinationMode::Central, neighbours: Neighbourhood::Matching, comm_range_m: None }
+        Self { mode: CoordinationMode::Central, neighbours: Neighbourhood::Connected, comm_range_m: None }
     }
 }
 

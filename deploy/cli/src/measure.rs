@@ -50,9 +50,9 @@ pub struct ExperimentArgs {
     /// sign test's p-value (also in against.json; every seed's pair in against.png)
     #[arg(long)]
     against: Option<PathBuf>,
-    /// Whose reports each agent scores with in the decentralised policy: `matching` (the UAVs whose detections
-    /// can match its own), `connected` (and those linked to it by a chain of such) or `everyone`; sets
-    /// [coordination] neighbours
+    /// Whose reports each agent scores with in the decentralised policy: `connected` (the UAVs linked to it by
+    /// a chain of detections that can match; the run file's default), `matching` (only those whose detections
+    /// can match its own) or `everyone`; sets [coordination] neighbours
     #[arg(long, value_parser = neighbourhood)]
     neighbours: Option<Neighbourhood>,
     /// Radio range between UAVs in the decentralised policy, metres (3-D): an agent hears nothing of a UAV

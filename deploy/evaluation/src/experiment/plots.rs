@@ -90,8 +90,6 @@ fn comm_range(runs: &[ConditionRuns]) -> anyhow::Result<Option<Image>> {
     if panels_of.is_empty() {
         return Ok(None);
     }
-    let top = runs.iter().map(|c| c.final_j()).map(|(m, s)| m + s);
-    let (_, hi) = span(top);
     let image = render(900, 380 * panels_of.len().div_ceil(2) as u32, |area| {
         let cells = panels(area, panels_of.len(), 2);
         for (&(a, n), cell) in panels_of.iter().zip(&cells) {
@@ -107,11 +105,15 @@ fn comm_range(runs: &[ConditionRuns]) -> anyhow::Result<Option<Image>> {
                 .collect();
             points.sort_by(|p, q| p.0.total_cmp(&q.0));
             let (x0, x1) = (0.0, points[points.len() - 1].0 * 1.1);
+            // The panel's J range, so that a few per cent show: every value drawn, ± its std.
+            let drawn = runs.iter().filter(here).map(|c| c.final_j());
+            let (lo, hi) = span(drawn.flat_map(|(m, sd)| [m - sd, m + sd]));
+            let margin = 0.1 * (hi - lo).max(1.0);
             let title = format!("area #{a}, {n} UAVs: final J against the radio range");
             let mut chart = LineChart::new(
                 title,
                 Axis::new("radio range between UAVs, m", (x0, x1)),
-                Axis::new("final J (mean of the last 50 steps)", (0.0, hi * 1.05)),
+                Axis::new("final J (mean of the last 50 steps)", ((lo - margin).max(0.0), hi + margin)),
             );
             let across = |p: Policy, label: &str, color: RGBColor| {
                 let found =
@@ -318,5 +320,43 @@ fn violins(sizes: &[&ConditionRuns]) -> Violins {
                 values: tail(c),
             })
             .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::Condition;
+    use crate::experiment::report::RunSummary;
+
+    /// `runs` runs of a condition whose J is `j` throughout, ± `spread` across seeds.
+    fn flat(policy: Policy, area: u8, uavs: u32, range: Option<u32>, j: f64) -> ConditionRuns {
+        let condition = Condition { comm_range_m: range, ..Condition::new(policy, area, uavs, 200, (0..5).collect()) };
+        let runs = (0..5).map(|s| RunSummary::from_j(s, vec![j + s as f64 - 2.0; 200])).collect();
+        ConditionRuns { condition, runs }
+    }
+
+    #[test]
+    fn the_comm_range_figure_has_a_panel_per_area_and_size_and_only_with_ranges_flown() {
+        let mut runs = vec![flat(Policy::ConvCao, 1, 4, None, 80.0)];
+        assert!(comm_range(&runs).unwrap().is_none(), "no radio range flown, no figure");
+        runs.clear();
+        for (area, uavs) in [(1, 4), (1, 8), (2, 4), (2, 8)] {
+            runs.push(flat(Policy::ConvCao, area, uavs, None, 80.0 + area as f64 * 20.0));
+            runs.push(flat(Policy::ConvCaoDecentralised, area, uavs, None, 79.0 + area as f64 * 20.0));
+            for (r, loss) in [(160, 1.0), (80, 2.0), (40, 6.0), (20, 15.0)] {
+                runs.push(flat(Policy::ConvCaoDecentralised, area, uavs, Some(r), 80.0 + area as f64 * 20.0 - loss));
+            }
+        }
+        let image = comm_range(&runs).unwrap().expect("a figure");
+        let path = std::env::temp_dir().join(format!("convcao-comm-range-{}.png", std::process::id()));
+        image.save_png(&path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        if std::env::var_os("CONVCAO_KEEP_FIGURE").is_none() {
+            let _ = std::fs::remove_file(&path);
+        }
+        assert!(bytes.starts_with(b"\x89PNG"));
+        // Two rows of two panels.
+        assert_eq!(u32::from_be_bytes(bytes[20..24].try_into().unwrap()), 760, "height");
     }
 }

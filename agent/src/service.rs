@@ -27,6 +27,12 @@ const RESPAWN_AFTER: Duration = Duration::from_secs(2);
 /// Flies UAV `uav` of the run described by `file` until its last step (or Ctrl-C/SIGTERM), appending its
 /// per-step log lines (JSON) to `log`.
 pub fn run(uav: UavId, file: &AgentFile, log: Option<&Path>) -> anyhow::Result<()> {
+    if file.coordination.mode == crate::peers::CoordinationMode::Decentralised {
+        anyhow::bail!(
+            "[coordination] mode = \"decentralised\": this agent process flies the central mode only (the \
+             decentralised swarm is flown in-process, swarm experiment --policy convcao-decentralised)"
+        );
+    }
     let detector = OnnxDetector::load(&file.detector).context("cannot load the detector")?;
     let node = AgentNode::new(uav, file, detector)?;
     let log = match log {

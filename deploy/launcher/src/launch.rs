@@ -69,6 +69,12 @@ impl Grow {
 pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
     let LaunchOptions { mut file, out, bins, progress, issue_certs, mut grow, view } = opts;
     file.validate().context("invalid run file")?;
+    if file.coordination.mode == convcao_agent::peers::CoordinationMode::Decentralised {
+        bail!(
+            "[coordination] mode = \"decentralised\" is flown in-process only so far \
+             (swarm experiment --policy convcao-decentralised); the processes run the central mode"
+        );
+    }
     if let Some(g) = &grow {
         g.check(&file.run)?;
     }

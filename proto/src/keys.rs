@@ -11,6 +11,7 @@
 //! | `uav/<id>/detections` | agent | [`DetectionReport`](crate::messages::DetectionReport) |
 //! | `uav/<id>/command` | agent | [`PoseCommand`](crate::messages::PoseCommand) |
 //! | `uav/<id>/spawn`, `uav/<id>/despawn` | agent | spawn / despawn requests |
+//! | `uav/<id>/footprint`, `uav/<id>/status` | agent, decentralised mode | [`PeerFootprint`](crate::messages::PeerFootprint), [`PeerStatus`](crate::messages::PeerStatus) |
 //! | `coordinator/contributions` | coordinator | [`StepContributions`](crate::messages::StepContributions) |
 
 use crate::UavId;
@@ -161,6 +162,26 @@ impl Keys {
         format!("{}/uav/*/despawn", self.prefix)
     }
 
+    /// Where UAV `uav`'s detections of a step lie (the decentralised mode).
+    pub fn footprint(&self, uav: UavId) -> String {
+        format!("{}/uav/{uav}/footprint", self.prefix)
+    }
+
+    /// Selector for every agent's footprints.
+    pub fn footprints_all(&self) -> String {
+        format!("{}/uav/*/footprint", self.prefix)
+    }
+
+    /// UAV `uav`'s own m_i, s_i and Δ_i of a step (the decentralised mode).
+    pub fn status(&self, uav: UavId) -> String {
+        format!("{}/uav/{uav}/status", self.prefix)
+    }
+
+    /// Selector for every agent's statuses.
+    pub fn statuses_all(&self) -> String {
+        format!("{}/uav/*/status", self.prefix)
+    }
+
     pub fn contributions(&self) -> String {
         format!("{}/coordinator/contributions", self.prefix)
     }
@@ -192,6 +213,9 @@ mod tests {
         assert_eq!(keys.detections(UavId(3)), "convcao/r1/uav/3/detections");
         assert_eq!(keys.frame(UavId(2)), "convcao/r1/sim/uav/2/frame");
         assert_eq!(keys.uav_of("convcao/r1/uav/17/command"), Ok(UavId(17)));
+        assert_eq!(keys.uav_of(&keys.status(UavId(9))), Ok(UavId(9)));
+        assert_eq!(keys.footprint(UavId(4)), "convcao/r1/uav/4/footprint");
+        assert!(keys.statuses_all().ends_with("/uav/*/status") && keys.footprints_all().ends_with("/uav/*/footprint"));
         assert!(keys.uav_of("convcao/r2/uav/17/command").is_err());
         assert!(keys.uav_of("convcao/r1/uav/x/command").is_err());
         let alive = keys.alive(Role::Agent, 5);

@@ -176,6 +176,13 @@ pub enum Swatch {
     Dot(RGBColor),
 }
 
+/// The margins and label areas every chart of the project shares, around the plot under its header.
+pub(crate) fn frame<'a, 'b, DB: DrawingBackend>(plot: &'a DrawingArea<DB, Shift>) -> ChartBuilder<'a, 'b, DB> {
+    let mut builder = ChartBuilder::on(plot);
+    builder.margin_left(8).margin_right(22).margin_top(6).margin_bottom(6).x_label_area_size(44).y_label_area_size(62);
+    builder
+}
+
 /// A chart: title, axes, series (drawn bands first, then lines, in order), marks and notes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LineChart {
@@ -221,14 +228,7 @@ impl LineChart {
         let plot = header(area, &self.title, &self.legend())?;
         let (x0, x1) = self.x.range;
         let (y0, y1) = self.y.range;
-        let mut chart = ChartBuilder::on(&plot)
-            .margin_left(8)
-            .margin_right(22)
-            .margin_top(6)
-            .margin_bottom(6)
-            .x_label_area_size(44)
-            .y_label_area_size(62)
-            .build_cartesian_2d(x0..x1.max(x0 + 1e-9), y0..y1.max(y0 + 1e-9))?;
+        let mut chart = frame(&plot).build_cartesian_2d(x0..x1.max(x0 + 1e-9), y0..y1.max(y0 + 1e-9))?;
         let (x_fmt, y_fmt) = (|v: &f64| self.x.format(*v), |v: &f64| self.y.format(*v));
         chart
             .configure_mesh()

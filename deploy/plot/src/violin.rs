@@ -77,14 +77,7 @@ impl Violins {
         let y = Axis::new(self.y_label.clone(), (lo, hi));
         let legend: Vec<_> = self.groups.iter().map(|g| fill_entry(g.name, g.color)).collect();
         let plot = header(area, &self.title, &legend)?;
-        let mut chart = ChartBuilder::on(&plot)
-            .margin_left(8)
-            .margin_right(22)
-            .margin_top(6)
-            .margin_bottom(6)
-            .x_label_area_size(44)
-            .y_label_area_size(62)
-            .build_cartesian_2d(x.range.0..x.range.1, y.range.0..y.range.1)?;
+        let mut chart = crate::chart::frame(&plot).build_cartesian_2d(x.range.0..x.range.1, y.range.0..y.range.1)?;
         let (x_fmt, y_fmt) = (|v: &f64| x_name(&names, *v), |v: &f64| format!("{v:.0}"));
         chart
             .configure_mesh()

@@ -8,7 +8,8 @@
 //! - [`detect`]: the detector interface, per-class NMS and 3-D localisation from depth;
 //! - [`constraints`]: what a candidate pose must satisfy (step size, operational area, clearance from seen
 //!   obstacles, distance to the other UAVs);
-//! - [`peers`]: the agent's own Algorithm 1 in the decentralised swarm (no coordinator);
+//! - [`peers`]: the agent's own Algorithm 1 in the decentralised swarm (no coordinator), and [`heard`]: what it
+//!   has heard of each step's members;
 //! - [`config`]: the agent's sections of the run's file, checked.
 //!
 //! Around them, the process's shell: [`service`] runs the node on Zenoh.
@@ -17,6 +18,7 @@ pub mod cao;
 pub mod config;
 pub mod constraints;
 pub mod detect;
+pub mod heard;
 pub mod node;
 pub mod peers;
 pub mod service;

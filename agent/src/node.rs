@@ -42,6 +42,10 @@ pub struct StepLine {
     pub held: bool,
     pub target: MonitorPose,
     pub rejected: BTreeMap<String, u64>,
+    /// The decentralised mode: the step's members whose footprint, report or status did not come in time (it
+    /// scored and steered without them).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub unheard: Vec<UavId>,
     /// When the frame came, the report went, Δ came and the command went (wall clock, µs; filled in by the
     /// shell that keeps the clock, absent in-process): the agent's side of the step's timeline.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -341,6 +345,7 @@ impl<D: Detector> AgentNode<D> {
             held,
             target,
             rejected: self.refusals.counts.clone(),
+            unheard: Vec::new(),
             timeline: None,
         }
     }

@@ -2,6 +2,7 @@
 //! the swarm's scoring (`convcao_score`: J and Algorithm 1):
 //!
 //! - [`lockstep`]: membership, collecting a step's reports, scoring it into a log record and a Δ message;
+//! - [`recorder`]: the decentralised swarm's run log — the same scoring, each UAV's own Δ_i beside it;
 //! - [`replay`]: a run log's J and Δ recomputed from its own detections and checked;
 //! - [`config`]: the coordinator's sections of the run's file, checked.
 //!
@@ -9,6 +10,7 @@
 
 pub mod config;
 pub mod lockstep;
+pub mod recorder;
 pub mod replay;
 pub mod runlog;
 pub mod service;

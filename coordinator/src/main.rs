@@ -5,6 +5,7 @@ use anyhow::Context;
 use clap::Parser;
 use convcao_coordinator::CoordinatorFile;
 use convcao_coordinator::service::{self, CoordinatorConfig};
+use convcao_process::security::Identity;
 use convcao_process::{RunFileArgs, main_with, open_session, runtime};
 use convcao_proto::keys::RunName;
 use std::path::PathBuf;
@@ -26,6 +27,11 @@ struct Cli {
     /// The run log (JSON lines); an existing log is continued
     #[arg(long, default_value = "run.jsonl")]
     log: PathBuf,
+    /// Record the decentralised swarm instead of coordinating it: score every step into the log, with each
+    /// UAV's own Δ_i from its status, and publish nothing (the `recorder` certificate; the swarm flies on
+    /// without it)
+    #[arg(long)]
+    record: bool,
 }
 
 fn main() -> ExitCode {
@@ -42,9 +48,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         run_id: file.common.run.id.clone(),
         log_sync: file.runlog,
         contribution: file.coordinator,
+        record: cli.record.then(|| Duration::from_millis(file.common.timeouts.delta_ms)),
     };
+    let identity = if cli.record { Identity::Recorder } else { Identity::Coordinator };
     runtime(1)?.block_on(async {
-        let session = open_session(&file.common.zenoh, convcao_process::security::Identity::Coordinator).await?;
+        let session = open_session(&file.common.zenoh, identity).await?;
         let result = service::run(&session, config, convcao_process::net::shutdown_signal()).await;
         let _ = session.close().await;
         result.context("the coordinator stopped")

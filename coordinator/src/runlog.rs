@@ -4,7 +4,7 @@
 //! detections of the step, so the log alone reproduces J and every Δ (`swarm replay`, [`crate::replay`]) and a
 //! restarted coordinator has the previous step to compute Δ from.
 
-use convcao_proto::messages::Detection;
+use convcao_proto::messages::{Detection, PeerStatus};
 use convcao_proto::{ClassId, MonitorPose, Point3, UavId};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -120,6 +120,20 @@ pub struct StepRecord {
     /// a replay and from the in-process experiments): the coordinator's side of the step's timeline.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timeline: Option<ScoredTimes>,
+}
+
+impl StepRecord {
+    /// The decentralised mode: each UAV's own Δ_i(k) and m_i(k), from its status, in place of the scoring of
+    /// every report (whose Δ_i is kept as `central_delta`), with whom it heard. A UAV without a status keeps
+    /// the scoring of every report, and no `heard`.
+    pub fn take_statuses(&mut self, statuses: &[PeerStatus]) {
+        for u in self.uavs.iter_mut() {
+            let Some(status) = statuses.iter().find(|s| s.uav == u.uav && s.step == self.step) else { continue };
+            u.central_delta = u.delta;
+            (u.delta, u.marginal) = (status.delta, status.marginal);
+            u.heard = Some(status.heard.clone());
+        }
+    }
 }
 
 /// The coordinator's moments of one step, microseconds since the Unix epoch.

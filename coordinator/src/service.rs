@@ -1,11 +1,14 @@
 //! The coordinator on Zenoh: the [`Lockstep`] state machine fed from a bounded inbox (ticks, detection
 //! reports, agents' liveliness), each scored step appended to the run log before its Δ is published.
+//! As the decentralised swarm's recorder (`record`) it publishes nothing: it also reads the agents' statuses,
+//! and a [`Recorder`] writes each step with the Δ_i every UAV scored itself.
 
 use crate::lockstep::{Lockstep, Scored};
+use crate::recorder::Recorder;
 use crate::runlog::{RunLog, RunLogError, RunLogSection, ScoredTimes, run_id_for};
 use convcao_process::{Inbox, forward_liveliness, forward_samples, wall_clock_us};
 use convcao_proto::keys::{Keys, Role, RunName};
-use convcao_proto::messages::DetectionReport;
+use convcao_proto::messages::{DetectionReport, PeerStatus};
 use convcao_proto::{Message, UavId, encode};
 use convcao_score::ContributionConfig;
 use std::collections::BTreeMap;
@@ -24,6 +27,9 @@ pub struct CoordinatorConfig {
     pub run_id: String,
     pub log_sync: RunLogSection,
     pub contribution: ContributionConfig,
+    /// The decentralised mode's recorder: read-only, waiting this long after a step is scored for the statuses
+    /// of its UAVs (`None`: the coordinator, which publishes Δ(k)).
+    pub record: Option<Duration>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -38,6 +44,7 @@ enum Event {
     Tick(String, Vec<u8>),
     Report(String, Vec<u8>),
     Alive(String, bool),
+    Status(String, Vec<u8>),
 }
 
 /// Runs the coordinator until `steps` are scored or `stop` resolves.
@@ -66,17 +73,31 @@ pub async fn run(
     let _reports = forward_samples(session, keys.detections_all(), &inbox.sender(), Event::Report).await.map_err(z)?;
     let _alive =
         forward_liveliness(session, keys.alive_all(Role::Agent), &inbox.sender(), Event::Alive).await.map_err(z)?;
-    let _token = session
-        .liveliness()
-        .declare_token(keys.alive(Role::Coordinator, 0))
-        .await
-        .map_err(|e| CoordinatorError::Zenoh(e.to_string()))?;
+    let mut recorder = config.record.map(Recorder::new);
+    let (_statuses, _token) = match recorder {
+        Some(_) => {
+            info!("recording the decentralised swarm: no Δ is published");
+            (
+                Some(forward_samples(session, keys.statuses_all(), &inbox.sender(), Event::Status).await.map_err(z)?),
+                None,
+            )
+        }
+        None => {
+            let token = session
+                .liveliness()
+                .declare_token(keys.alive(Role::Coordinator, 0))
+                .await
+                .map_err(|e| CoordinatorError::Zenoh(e.to_string()))?;
+            (None, Some(token))
+        }
+    };
     tokio::pin!(stop);
     // When each stored report came, by (UAV, step): the step's timeline in the run log.
     let mut arrivals: BTreeMap<(UavId, u64), u64> = BTreeMap::new();
 
     loop {
-        let deadline = lockstep.deadline(config.detections_timeout);
+        let recorded = recorder.as_ref().and_then(Recorder::deadline);
+        let deadline = [lockstep.deadline(config.detections_timeout), recorded].into_iter().flatten().min();
         let timeout = async {
             match deadline {
                 Some(d) => tokio::time::sleep_until(d.into()).await,
@@ -86,8 +107,12 @@ pub async fn run(
         let scored = tokio::select! {
             _ = &mut stop => return Ok(()),
             _ = timeout => {
-                warn!(step = lockstep.next_step(), missing = ?lockstep.waiting(), "detections timed out");
-                lockstep.score(Instant::now())
+                if lockstep.deadline(config.detections_timeout).is_some_and(|d| d <= Instant::now()) {
+                    warn!(step = lockstep.next_step(), missing = ?lockstep.waiting(), "detections timed out");
+                    lockstep.score(Instant::now())
+                } else {
+                    Ok(None)
+                }
             }
             event = inbox.recv() => {
                 let Some(event) = event else { return Ok(()) };
@@ -101,14 +126,23 @@ pub async fn run(
                         Ok(None)
                     }
                     Event::Alive(key, up) => { lockstep.on_liveliness(&key, up); Ok(None) }
+                    Event::Status(key, bytes) => {
+                        if let Some(r) = &mut recorder {
+                            on_status(r, lockstep.refusals_mut(), &keys, &key, &bytes);
+                        }
+                        Ok(None)
+                    }
                 }
             }
         };
-        finish(scored, &mut arrivals, &mut log, session, &keys).await?;
+        let mut out =
+            Outputs { arrivals: &mut arrivals, log: &mut log, session, keys: &keys, recorder: recorder.as_mut() };
+        out.finish(scored).await?;
         if lockstep.ready() {
-            finish(lockstep.score(Instant::now()), &mut arrivals, &mut log, session, &keys).await?;
+            out.finish(lockstep.score(Instant::now())).await?;
         }
-        if lockstep.done() {
+        out.flush_recorded().await?;
+        if lockstep.done() && recorder.as_ref().is_none_or(|r| r.deadline().is_none()) {
             info!(steps = config.steps, "every step scored");
             return Ok(());
         }
@@ -121,31 +155,68 @@ pub fn fresh_run_id(run: &RunName) -> String {
     format!("{}-{secs}-{:x}", run.as_str(), std::process::id())
 }
 
-/// Logs a scored step (with when its reports came, taken from `arrivals`), then publishes its Δ.
-async fn finish(
-    scored: Result<Option<Scored>, convcao_score::ScoreError>,
-    arrivals: &mut BTreeMap<(UavId, u64), u64>,
-    log: &mut RunLog,
-    session: &zenoh::Session,
-    keys: &Keys,
-) -> Result<(), CoordinatorError> {
-    let Scored { mut record, message } = match scored {
-        Ok(Some(s)) => s,
-        Ok(None) => return Ok(()),
-        // The configuration and every report were validated: a failure here is a bug, not bad input.
-        Err(e) => {
-            warn!("scoring failed, the step is skipped: {e}");
+/// A status for the recorder, decoded and checked against the key it came on, or refused and counted.
+fn on_status(recorder: &mut Recorder, refusals: &mut convcao_proto::Refusals, keys: &Keys, key: &str, bytes: &[u8]) {
+    let Some(status) = refusals.decode::<PeerStatus>("status", key, bytes) else { return };
+    let outcome = match keys.uav_of(key) {
+        Ok(sender) => recorder.on_status(sender, status),
+        Err(_) => Err(crate::recorder::StatusRefused::UavMismatch),
+    };
+    if let Err(why) = outcome {
+        refusals.refuse("status", key, why.reason());
+    }
+}
+
+/// Where a scored step goes: the run log, then Δ(k) to the agents; or, recording, to the recorder first.
+struct Outputs<'a> {
+    arrivals: &'a mut BTreeMap<(UavId, u64), u64>,
+    log: &'a mut RunLog,
+    session: &'a zenoh::Session,
+    keys: &'a Keys,
+    recorder: Option<&'a mut Recorder>,
+}
+
+impl Outputs<'_> {
+    /// The recorder's steps that are ready, written to the log.
+    async fn flush_recorded(&mut self) -> Result<usize, CoordinatorError> {
+        let Some(recorder) = self.recorder.as_mut() else { return Ok(0) };
+        let ready = recorder.ready(Instant::now());
+        for record in &ready {
+            self.log.append(record)?;
+        }
+        Ok(ready.len())
+    }
+
+    /// Logs a scored step (with when its reports came, taken from `arrivals`), then publishes its Δ; recording,
+    /// hands it to the recorder instead.
+    async fn finish(
+        &mut self,
+        scored: Result<Option<Scored>, convcao_score::ScoreError>,
+    ) -> Result<(), CoordinatorError> {
+        let (arrivals, log, session, keys) = (&mut *self.arrivals, &mut *self.log, self.session, self.keys);
+        let Scored { mut record, message } = match scored {
+            Ok(Some(s)) => s,
+            Ok(None) => return Ok(()),
+            // The configuration and every report were validated: a failure here is a bug, not bad input.
+            Err(e) => {
+                warn!("scoring failed, the step is skipped: {e}");
+                return Ok(());
+            }
+        };
+        let reports_us =
+            record.uavs.iter().filter_map(|u| Some((u.uav, arrivals.get(&(u.uav, record.step)).copied()?)));
+        let message = encode(&message);
+        let (reports_us, scored_us, delta_bytes) = (reports_us.collect(), wall_clock_us(), message.len());
+        record.timeline = Some(ScoredTimes { reports_us, scored_us, delta_bytes });
+        // What is kept is bounded like the reports themselves: only the next steps' (a restarted sim counts from 0).
+        arrivals.retain(|&(_, step), _| step > record.step && step <= record.step + 1 + crate::lockstep::AHEAD_STEPS);
+        if let Some(recorder) = self.recorder.as_mut() {
+            recorder.scored(record, Instant::now());
             return Ok(());
         }
-    };
-    let reports_us = record.uavs.iter().filter_map(|u| Some((u.uav, arrivals.get(&(u.uav, record.step)).copied()?)));
-    let message = encode(&message);
-    let (reports_us, scored_us, delta_bytes) = (reports_us.collect(), wall_clock_us(), message.len());
-    record.timeline = Some(ScoredTimes { reports_us, scored_us, delta_bytes });
-    // What is kept is bounded like the reports themselves: only the next steps' (a restarted sim counts from 0).
-    arrivals.retain(|&(_, step), _| step > record.step && step <= record.step + 1 + crate::lockstep::AHEAD_STEPS);
-    log.append(&record)?;
-    convcao_process::net::publish(session, keys.contributions(), message)
-        .await
-        .map_err(|e| CoordinatorError::Zenoh(e.to_string()))
+        log.append(&record)?;
+        convcao_process::net::publish(session, keys.contributions(), message)
+            .await
+            .map_err(|e| CoordinatorError::Zenoh(e.to_string()))
+    }
 }

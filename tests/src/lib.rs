@@ -125,6 +125,15 @@ impl TestSwarm {
         }
     }
 
+    /// The decentralised swarm: the sim-server, the recorder (no coordinator) and agents `0..agents`.
+    pub fn start_decentralised(&mut self, agents: u32) {
+        self.procs.start_sim().unwrap();
+        self.procs.start_recorder().unwrap();
+        for id in 0..agents {
+            self.procs.start_agent(id).unwrap();
+        }
+    }
+
     /// The next published step for which `until` holds, or a panic after `timeout` naming what was running.
     pub async fn wait_for(&mut self, timeout: Duration, mut until: impl FnMut(&StepSeen) -> bool) -> StepSeen {
         let deadline = Instant::now() + timeout;

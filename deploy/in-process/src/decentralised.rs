@@ -45,12 +45,10 @@ impl Exchange {
                 statuses.iter().zip(&footprints).filter(|(_, f)| hears(report, f)).map(|(s, _)| s.clone()).collect();
             messages.push(Peers::contributions(own, &audible));
         }
-        for u in record.uavs.iter_mut() {
-            let status = statuses.iter().find(|s| s.uav == u.uav).context("a scored UAV without a status")?;
-            u.central_delta = u.delta;
-            (u.delta, u.marginal) = (status.delta, status.marginal);
-            u.heard = Some(status.heard.clone());
+        if let Some(u) = record.uavs.iter().find(|u| statuses.iter().all(|s| s.uav != u.uav)) {
+            anyhow::bail!("{} was scored without a status", u.uav);
         }
+        record.take_statuses(&statuses);
         Ok(messages)
     }
 }

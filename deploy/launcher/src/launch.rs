@@ -69,12 +69,7 @@ impl Grow {
 pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
     let LaunchOptions { mut file, out, bins, progress, issue_certs, mut grow, view } = opts;
     file.validate().context("invalid run file")?;
-    if file.coordination.mode == convcao_agent::peers::CoordinationMode::Decentralised {
-        bail!(
-            "[coordination] mode = \"decentralised\" is flown in-process only so far \
-             (swarm experiment --policy convcao-decentralised); the processes run the central mode"
-        );
-    }
+    let decentralised = file.coordination.mode == convcao_agent::peers::CoordinationMode::Decentralised;
     if let Some(g) = &grow {
         g.check(&file.run)?;
     }
@@ -116,7 +111,11 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
         start(procs.start_viewer(&sink), "the viewer")?;
     }
     start(procs.start_sim(), "the sim-server")?;
-    start(procs.start_coordinator(), "the coordinator")?;
+    if decentralised {
+        start(procs.start_recorder(), "the recorder")?;
+    } else {
+        start(procs.start_coordinator(), "the coordinator")?;
+    }
     for id in 0..file.run.uavs {
         start(procs.start_agent(id), &format!("agent {id}"))?;
     }
@@ -128,7 +127,11 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
             .expect("template")
             .progress_chars("=> "),
     );
-    bar.set_message("starting the swarm (sim-server, coordinator, agents)");
+    bar.set_message(if decentralised {
+        "starting the swarm (sim-server, recorder, agents)"
+    } else {
+        "starting the swarm (sim-server, coordinator, agents)"
+    });
     let (mut first, mut last): (Option<Instant>, Option<Instant>) = (None, None);
     let mut last_progress = Instant::now();
     let stall = Duration::from_millis(file.timeouts.start_ms + 30_000);
@@ -171,7 +174,16 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
                 failed_agents.push(format!("{name} ({status}): {why}"));
             }
         }
-        let ended = ["sim-server", "coordinator"].into_iter().find_map(|n| procs.exited(n).map(|s| (n, s)));
+        // The decentralised swarm flies on without its recorder: only the log of the steps after it is lost.
+        if decentralised
+            && let Some(status) = procs.exited("recorder")
+            && !(status.success() && last_logged_step(&out) == Some(steps - 1))
+        {
+            let why = last_log_line(&out.join("logs").join("recorder.log"));
+            bar.suspend(|| tracing::warn!(%status, "the recorder ended; the swarm flies on, unrecorded: {why}"));
+        }
+        let needed: &[&str] = if decentralised { &["sim-server"] } else { &["sim-server", "coordinator"] };
+        let ended = needed.iter().find_map(|&n| procs.exited(n).map(|s| (n, s)));
         if let Some((name, status)) = ended {
             // The coordinator ends right after publishing the last step, which may still be on its way here.
             if status.success() && last_logged_step(&out) == Some(steps - 1) {

@@ -110,6 +110,13 @@ impl Processes {
         self.spawn("coordinator", &self.bins.coordinator.clone(), &args)
     }
 
+    /// The decentralised swarm's recorder: the coordinator's binary, read-only (`--record`), writing the run log.
+    pub fn start_recorder(&mut self) -> std::io::Result<()> {
+        let log = self.dir.join("run.jsonl").display().to_string();
+        let args = vec!["--config".into(), self.config_arg(), "--log".into(), log, "--record".into()];
+        self.spawn("recorder", &self.bins.coordinator.clone(), &args)
+    }
+
     pub fn start_agent(&mut self, id: u32) -> std::io::Result<()> {
         let log = self.dir.join("agents").join(format!("agent-{id}.jsonl")).display().to_string();
         let args = vec![

@@ -9,8 +9,13 @@
 //! | --- | --- | --- | --- |
 //! | `sim` | `sim/**`, `truth/**` | `uav/*/command`, `uav/*/spawn`, `uav/*/despawn` | declares `alive/sim/0`; follows `alive/agent/*` |
 //! | `coordinator` | `coordinator/**` | `sim/tick`, `uav/*/detections` | declares `alive/coordinator/0`; follows `alive/agent/*` |
-//! | `agent-N` | `uav/N/**` | `sim/uav/N/**`, `coordinator/contributions` | declares and queries `alive/agent/N` only |
-//! | `launcher` | nothing | `coordinator/contributions`, `sim/uav/*/frame` | follows `alive/**` |
+//! | `agent-N` | `uav/N/**` | `sim/uav/N/**`, `coordinator/contributions`, `sim/tick`, `uav/*/footprint`, `uav/*/status` | declares and queries `alive/agent/N` only |
+//! | `recorder` | nothing | `sim/tick`, `uav/*/detections`, `uav/*/status` | follows `alive/agent/*` |
+//! | `viewer` | nothing | `coordinator/contributions`, `uav/*/detections` | follows `alive/agent/*` |
+//! | `launcher` | nothing | `coordinator/contributions`, `sim/uav/*/frame`, `sim/tick`, `uav/*/status` | follows `alive/**` |
+//!
+//! Queries: `agent-N` answers queries on its own `uav/N/detections` only (its report of a step, for the neighbours
+//! that score with it in the decentralised mode) and may query every agent's `uav/*/detections`.
 //!
 //! The launcher is usually the router itself, whose own session the list does not filter; the `launcher`
 //! subject is for a launcher or observer that joins a separate router (`zenohd`).
@@ -32,6 +37,8 @@ pub enum Identity {
     Agent(u32),
     /// A viewer (`convcao-view live`): reads the swarm's scores and reports, writes nothing.
     Viewer,
+    /// The decentralised swarm's run log (`coordinator --record`): reads the reports and statuses, writes nothing.
+    Recorder,
 }
 
 impl Identity {
@@ -42,17 +49,22 @@ impl Identity {
             Identity::Coordinator => "coordinator".into(),
             Identity::Agent(id) => format!("agent-{id}"),
             Identity::Viewer => "viewer".into(),
+            Identity::Recorder => "recorder".into(),
         }
     }
 
     /// The identities of a run with agents `0..agents`: the launcher, the sim, the coordinator, a viewer, the
-    /// agents.
+    /// recorder, the agents.
     pub fn of_run(agents: u32) -> Vec<Identity> {
-        let mut all = vec![Identity::Launcher, Identity::Sim, Identity::Coordinator, Identity::Viewer];
+        let mut all = FIXED.to_vec();
         all.extend((0..agents).map(Identity::Agent));
         all
     }
 }
+
+/// The identities every run has, whatever its agents.
+const FIXED: [Identity; 5] =
+    [Identity::Launcher, Identity::Sim, Identity::Coordinator, Identity::Viewer, Identity::Recorder];
 
 /// Where one identity's PEM files are: the CA that issued every certificate of the run, its own certificate
 /// and its private key.
@@ -85,13 +97,16 @@ fn rule(id: &str, messages: &[&str], flows: &[&str], keys: Vec<String>) -> Value
     json!({ "id": id, "permission": "allow", "messages": messages, "flows": flows, "key_exprs": keys })
 }
 
-/// What an identity may publish (`writes`), subscribe to (`reads`), declare as its liveliness token, and
-/// follow or query of the others' tokens.
+/// What an identity may publish (`writes`), subscribe to (`reads`), declare as its liveliness token, follow or
+/// query of the others' tokens, answer queries on (`serves`) and query (`asks`).
+#[derive(Default)]
 struct Grant {
     writes: Vec<String>,
     reads: Vec<String>,
     token: Option<String>,
     watches: Vec<String>,
+    serves: Vec<String>,
+    asks: Vec<String>,
 }
 
 impl Grant {
@@ -115,6 +130,15 @@ impl Grant {
             rules.push(rule(&id("watch"), &watch, &["ingress"], self.watches.clone()));
             rules.push(rule(&id("watch-data"), &["liveliness_token", "reply"], &["egress"], self.watches.clone()));
         }
+        if !self.serves.is_empty() {
+            // Its queryable's declaration and replies come in; the queries go out to it.
+            rules.push(rule(&id("serve"), &["declare_queryable", "reply"], &["ingress"], self.serves.clone()));
+            rules.push(rule(&id("serve-query"), &["query"], &["egress"], self.serves.clone()));
+        }
+        if !self.asks.is_empty() {
+            rules.push(rule(&id("ask"), &["query"], &["ingress"], self.asks.clone()));
+            rules.push(rule(&id("ask-reply"), &["reply"], &["egress"], self.asks.clone()));
+        }
         rules
     }
 }
@@ -128,31 +152,46 @@ fn grant(keys: &Keys, identity: Identity) -> Grant {
             reads: vec![keys.commands_all(), keys.spawns_all(), keys.despawns_all()],
             token: Some(keys.alive(Role::Sim, 0)),
             watches: vec![keys.alive_all(Role::Agent)],
+            ..Grant::default()
         },
         Identity::Coordinator => Grant {
             writes: vec![under("coordinator/**")],
             reads: vec![keys.tick(), keys.detections_all()],
             token: Some(keys.alive(Role::Coordinator, 0)),
             watches: vec![keys.alive_all(Role::Agent)],
+            ..Grant::default()
         },
+        // The decentralised mode adds the step's member set (the tick), everyone's footprints and statuses, and
+        // the neighbours' reports, asked for one by one.
         Identity::Agent(id) => Grant {
             writes: vec![under(&format!("uav/{}/**", UavId(id)))],
-            reads: vec![under(&format!("sim/uav/{}/**", UavId(id))), keys.contributions()],
+            reads: vec![
+                under(&format!("sim/uav/{}/**", UavId(id))),
+                keys.contributions(),
+                keys.tick(),
+                keys.footprints_all(),
+                keys.statuses_all(),
+            ],
             token: Some(keys.alive(Role::Agent, id)),
             watches: vec![keys.alive(Role::Agent, id)],
+            serves: vec![keys.detections(UavId(id))],
+            asks: vec![keys.detections_all()],
         },
         // Read-only: the swarm's scores and reports (it renders the views itself from the run's seed).
         Identity::Viewer => Grant {
-            writes: Vec::new(),
             reads: vec![keys.contributions(), keys.detections_all()],
-            token: None,
             watches: vec![keys.alive_all(Role::Agent)],
+            ..Grant::default()
+        },
+        Identity::Recorder => Grant {
+            reads: vec![keys.tick(), keys.detections_all(), keys.statuses_all()],
+            watches: vec![keys.alive_all(Role::Agent)],
+            ..Grant::default()
         },
         Identity::Launcher => Grant {
-            writes: Vec::new(),
-            reads: vec![keys.contributions(), keys.frames_all()],
-            token: None,
+            reads: vec![keys.contributions(), keys.frames_all(), keys.tick(), keys.statuses_all()],
             watches: vec![under("alive/**")],
+            ..Grant::default()
         },
     }
 }
@@ -161,8 +200,7 @@ fn grant(keys: &Keys, identity: Identity) -> Grant {
 /// and for each identity (matched by its certificate's common name) exactly its [`Grant`].
 pub fn access_control(keys: &Keys, max_agents: u32) -> Value {
     let (mut rules, mut subjects, mut policies) = (Vec::new(), Vec::new(), Vec::new());
-    let fixed = [Identity::Launcher, Identity::Sim, Identity::Coordinator, Identity::Viewer];
-    for identity in fixed.into_iter().chain((0..max_agents).map(Identity::Agent)) {
+    for identity in FIXED.into_iter().chain((0..max_agents).map(Identity::Agent)) {
         let name = identity.common_name();
         let granted = grant(keys, identity).rules(&name);
         let ids: Vec<Value> = granted.iter().map(|r| r["id"].clone()).collect();
@@ -218,7 +256,12 @@ mod tests {
         // Agents 0..3 only; unique rule ids (the router refuses duplicates).
         let subjects: Vec<&str> =
             acl["subjects"].as_array().unwrap().iter().map(|s| s["id"].as_str().unwrap()).collect();
-        assert_eq!(subjects, ["launcher", "sim", "coordinator", "viewer", "agent-0", "agent-1", "agent-2"]);
+        assert_eq!(subjects, ["launcher", "sim", "coordinator", "viewer", "recorder", "agent-0", "agent-1", "agent-2"]);
+        // Queries: each agent answers on its own report only, and may ask every agent's.
+        assert_eq!(allowed(&acl, "agent-1", "declare_queryable", "ingress"), vec![keys.detections(UavId(1))]);
+        assert_eq!(allowed(&acl, "agent-1", "query", "ingress"), vec![keys.detections_all()]);
+        assert!(allowed(&acl, "recorder", "put", "ingress").is_empty(), "the recorder writes nothing");
+        assert!(allowed(&acl, "recorder", "declare_queryable", "ingress").is_empty());
         let ids: Vec<&str> = acl["rules"].as_array().unwrap().iter().map(|r| r["id"].as_str().unwrap()).collect();
         let unique: std::collections::BTreeSet<&&str> = ids.iter().collect();
         assert_eq!(unique.len(), ids.len());

@@ -30,7 +30,6 @@ fn a_bad_coordinator_section_stops_the_run_before_any_process_starts() {
         ("margin", "[constraints]\narea_margin_m = -1.0\n", "constraints.area_margin_m"),
         ("warmup", "[sim]\nwarmup_steps = 1000000\n", "sim.warmup_steps"),
         ("range", "[coordination]\ncomm_range_m = -5.0\n", "coordination.comm_range_m"),
-        ("decentralised", "[coordination]\nmode = \"decentralised\"\n", "flown in-process only"),
     ] {
         let dir = scratch(name);
         let file = dir.join("swarm.toml");

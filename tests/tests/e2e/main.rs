@@ -7,6 +7,7 @@ mod cli;
 mod convergence;
 mod coordinator_restart;
 mod decentralised;
+mod decentralised_swarm;
 mod experiment;
 mod kill_agent;
 mod scale;

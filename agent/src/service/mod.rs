@@ -1,14 +1,19 @@
 //! The agent's shell: the agent node ([`crate::node`]) on Zenoh (`agent run`). It forwards the UAV's frames
 //! and the coordinator's Δ into a bounded inbox, publishes what the node returns, keeps the clock (Δ timeout,
 //! re-asking for its UAV while the sim-server is away) and appends the node's log lines to the agent's log.
+//! In the decentralised mode ([`decentralised`]) the agent scores its own Δ_i from its neighbours' reports
+//! instead of waiting for a coordinator's.
+
+mod decentralised;
 
 use crate::detect::OnnxDetector;
+use crate::peers::CoordinationMode;
 use crate::{AgentFile, AgentNode, AgentTimes, FrameOutcome, StepLine};
 use anyhow::Context;
 use convcao_process::net::publish;
 use convcao_process::{Inbox, forward_samples, open_session, runtime, thread_cpu_ms, wall_clock_us};
 use convcao_proto::keys::{Keys, Role, RunName};
-use convcao_proto::messages::{SensorFrame, SpawnRequest, StepContributions};
+use convcao_proto::messages::{MAX_UAVS, SensorFrame, SpawnRequest, StepContributions};
 use convcao_proto::{Message, UavId, encode};
 use std::io::Write;
 use std::path::Path;
@@ -18,6 +23,30 @@ use tracing::{info, warn};
 enum Event {
     Frame(String, Vec<u8>),
     Contributions(String, Vec<u8>),
+    /// The decentralised mode's: the sim's tick, the agents' footprints and statuses, their liveliness.
+    Tick(String, Vec<u8>),
+    Footprint(String, Vec<u8>),
+    Status(String, Vec<u8>),
+    Alive(String, bool),
+}
+
+/// What the agent listens to: dropping it undeclares them.
+struct Listening {
+    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+    /// The decentralised mode's answers to the neighbours' queries for its reports.
+    _queryable: Option<zenoh::query::Queryable<()>>,
+}
+
+/// How a step's wait for Δ(k) ended.
+enum Waited {
+    /// Δ(k) came after this many milliseconds (the decentralised mode: the agent's own, scored), with the
+    /// members it did without.
+    Delta(f64, Vec<UavId>),
+    /// Δ(k) did not come in time, and these members were not heard.
+    TimedOut(Vec<UavId>),
+    /// The next frame came first: the sim moved on without this agent.
+    Overtaken(SensorFrame),
+    Stop,
 }
 
 /// Re-asking is harmless (the sim-server keeps an existing UAV), so a restarted server gets its swarm back
@@ -27,12 +56,6 @@ const RESPAWN_AFTER: Duration = Duration::from_secs(2);
 /// Flies UAV `uav` of the run described by `file` until its last step (or Ctrl-C/SIGTERM), appending its
 /// per-step log lines (JSON) to `log`.
 pub fn run(uav: UavId, file: &AgentFile, log: Option<&Path>) -> anyhow::Result<()> {
-    if file.coordination.mode == crate::peers::CoordinationMode::Decentralised {
-        anyhow::bail!(
-            "[coordination] mode = \"decentralised\": this agent process flies the central mode only (the \
-             decentralised swarm is flown in-process, swarm experiment --policy convcao-decentralised)"
-        );
-    }
     let detector = OnnxDetector::load(&file.detector).context("cannot load the detector")?;
     let node = AgentNode::new(uav, file, detector)?;
     let log = match log {
@@ -49,7 +72,9 @@ pub fn run(uav: UavId, file: &AgentFile, log: Option<&Path>) -> anyhow::Result<(
     let delta_timeout = Duration::from_millis(file.common.timeouts.delta_ms);
     runtime(1)?.block_on(async {
         let session = open_session(&file.common.zenoh, convcao_process::security::Identity::Agent(uav.0)).await?;
-        let shell = Shell { node, keys, delta_timeout, log };
+        let decentralised = (file.coordination.mode == CoordinationMode::Decentralised)
+            .then(|| decentralised::Decentralised::new(uav, file));
+        let shell = Shell { node, keys, delta_timeout, log, decentralised };
         let result = shell.fly(&session).await;
         let _ = session.close().await;
         result
@@ -87,16 +112,26 @@ struct Shell {
     keys: Keys,
     delta_timeout: Duration,
     log: Option<std::fs::File>,
+    /// The decentralised mode's own scoring; `None` in the central mode.
+    decentralised: Option<decentralised::Decentralised>,
 }
 
 impl Shell {
     async fn fly(mut self, session: &zenoh::Session) -> anyhow::Result<()> {
         let uav = self.node.uav();
-        // A few frames of slack: the lockstep sends one frame and one Δ per step.
-        let mut inbox = Inbox::<Event>::new(64, 8 * SensorFrame::MAX_BYTES, SensorFrame::MAX_BYTES);
+        // A few frames of slack: the lockstep sends one frame and one Δ per step (the decentralised mode: a
+        // tick, and a footprint and a status of every member, for this step and the next).
+        let mut inbox = Inbox::<Event>::new(64 + 6 * MAX_UAVS, 8 * SensorFrame::MAX_BYTES, SensorFrame::MAX_BYTES);
         let _frames = forward_samples(session, self.keys.frame(uav), &inbox.sender(), Event::Frame).await?;
-        let _deltas =
-            forward_samples(session, self.keys.contributions(), &inbox.sender(), Event::Contributions).await?;
+        let _listening = match &mut self.decentralised {
+            Some(d) => d.listen(session, &self.keys, &inbox.sender()).await?,
+            None => Listening {
+                _subscribers: vec![
+                    forward_samples(session, self.keys.contributions(), &inbox.sender(), Event::Contributions).await?,
+                ],
+                _queryable: None,
+            },
+        };
         refuse_duplicate(session, &self.keys.alive(Role::Agent, uav.0)).await?;
         let _token = session
             .liveliness()
@@ -130,6 +165,13 @@ impl Shell {
                             Some(f) => f,
                             None => continue,
                         },
+                        Some(other) => {
+                            // The decentralised mode's messages of a step this agent has not reached yet.
+                            if let Some(d) = &mut self.decentralised {
+                                d.on_event(other, self.node.refusals_mut(), &inbox, &self.keys);
+                            }
+                            continue;
+                        }
                     },
                 },
             };
@@ -145,47 +187,43 @@ impl Shell {
                 FrameOutcome::Report(r) => r,
             };
             let (detect_ms, detect_cpu_ms) = (started.elapsed().as_secs_f64() * 1e3, thread_cpu_ms() - cpu);
-            let report = encode(&report);
-            let report_bytes = report.len();
-            publish(session, self.keys.detections(uav), report).await.map_err(z)?;
+            let encoded = encode(&report);
+            let report_bytes = encoded.len();
+            if let Some(d) = &mut self.decentralised {
+                d.keep_report(&report, &encoded, frame.step);
+            }
+            publish(session, self.keys.detections(uav), encoded).await.map_err(z)?;
             let published = Instant::now();
             let report_us = wall_clock_us();
             let mut times =
                 AgentTimes { frame_us, report_us, delta_us: None, command_us: None, report_bytes, command_bytes: 0 };
-            // Wait for Δ(k); a newer frame means the sim moved on without us.
             let deadline = tokio::time::Instant::now() + self.delta_timeout;
-            let mut latency_ms = None;
-            while latency_ms.is_none() {
-                tokio::select! {
-                    _ = &mut stop => return Ok(()),
-                    _ = tokio::time::sleep_until(deadline) => break,
-                    event = inbox.recv() => match event {
-                        None => return Ok(()),
-                        Some(Event::Frame(key, bytes)) => {
-                            if let Some(f) = self.decode::<SensorFrame>(&inbox, &key, &bytes)
-                                && self.node.accepts(&f)
-                            {
-                                pending = Some(f);
-                                break;
-                            }
-                        }
-                        Some(Event::Contributions(key, bytes)) => {
-                            if let Some(c) = self.decode::<StepContributions>(&inbox, &key, &bytes)
-                                && self.node.on_contributions(&c)
-                            {
-                                latency_ms = Some(published.elapsed().as_secs_f64() * 1e3);
-                                times.delta_us = Some(wall_clock_us());
-                            }
-                        }
-                    },
+            let waited = match self.decentralised.take() {
+                Some(mut d) => {
+                    let waited = d.exchange(&mut self, session, &mut inbox, &mut stop, &report, deadline).await;
+                    self.decentralised = Some(d);
+                    waited?
                 }
-            }
-            if pending.is_some() {
-                // Too late to command step k.
-                if let Some(line) = self.node.abandon() {
-                    self.write_log(StepLine { detect_ms, detect_cpu_ms, timeline: Some(times), ..line });
+                None => self.wait_for_delta(&mut inbox, &mut stop, deadline, published).await,
+            };
+            let (latency_ms, unheard) = match waited {
+                Waited::Stop => return Ok(()),
+                Waited::Overtaken(f) => {
+                    // Too late to command step k.
+                    pending = Some(f);
+                    if let Some(line) = self.node.abandon() {
+                        self.write_log(StepLine { detect_ms, detect_cpu_ms, timeline: Some(times), ..line });
+                    }
+                    continue;
                 }
-                continue;
+                Waited::Delta(ms, unheard) => {
+                    times.delta_us = Some(wall_clock_us());
+                    (Some(ms), unheard)
+                }
+                Waited::TimedOut(unheard) => (None, unheard),
+            };
+            if !unheard.is_empty() {
+                warn!(%uav, step = frame.step, ?unheard, "members not heard in time: scored and steered without them");
             }
             let Some((command, line)) = self.node.decide() else { continue };
             let command = encode(&command);
@@ -196,6 +234,7 @@ impl Shell {
                 detect_ms,
                 detect_cpu_ms,
                 delta_latency_ms: latency_ms,
+                unheard,
                 timeline: Some(times),
                 ..line
             });
@@ -208,11 +247,45 @@ impl Shell {
         }
     }
 
+    /// The central mode: waits for the coordinator's Δ(k) until `deadline`; a newer frame means the sim moved on.
+    async fn wait_for_delta(
+        &mut self,
+        inbox: &mut Inbox<Event>,
+        stop: &mut (impl std::future::Future<Output = ()> + Unpin),
+        deadline: tokio::time::Instant,
+        published: Instant,
+    ) -> Waited {
+        loop {
+            tokio::select! {
+                _ = &mut *stop => return Waited::Stop,
+                _ = tokio::time::sleep_until(deadline) => return Waited::TimedOut(Vec::new()),
+                event = inbox.recv() => match event {
+                    None => return Waited::Stop,
+                    Some(Event::Frame(key, bytes)) => {
+                        if let Some(f) = self.decode::<SensorFrame>(inbox, &key, &bytes)
+                            && self.node.accepts(&f)
+                        {
+                            return Waited::Overtaken(f);
+                        }
+                    }
+                    Some(Event::Contributions(key, bytes)) => {
+                        if let Some(c) = self.decode::<StepContributions>(inbox, &key, &bytes)
+                            && self.node.on_contributions(&c)
+                        {
+                            return Waited::Delta(published.elapsed().as_secs_f64() * 1e3, Vec::new());
+                        }
+                    }
+                    Some(_) => {}
+                },
+            }
+        }
+    }
+
     /// An untrusted payload decoded, or refused and counted (with whatever the inbox had to drop).
     fn decode<M: Message>(&mut self, inbox: &Inbox<Event>, key: &str, bytes: &[u8]) -> Option<M> {
         let refusals = self.node.refusals_mut();
         inbox.drain_drops(refusals);
-        let what = if key.ends_with("/frame") { "frame" } else { "contributions" };
+        let what = key.rsplit('/').next().unwrap_or("message");
         refusals.decode(what, key, bytes)
     }
 

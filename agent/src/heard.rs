@@ -98,6 +98,11 @@ impl Heard {
         }
     }
 
+    /// Whether `uav`'s liveliness went (and has not come back).
+    pub fn is_gone(&self, uav: UavId) -> bool {
+        self.gone.contains(&uav)
+    }
+
     /// A footprint that came on the key of UAV `sender`.
     pub fn on_footprint(&mut self, sender: UavId, f: PeerFootprint) -> Result<(), Unheard> {
         if f.uav != sender {

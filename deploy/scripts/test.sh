@@ -41,7 +41,10 @@ wait "$setup_pid" || { cat "$setup_log" >&2; echo "set-up failed (log above, $se
 step "tests"
 cargo test --workspace --all-targets
 
-# The swarm across four network namespaces with a partition and its heal (root only; skips elsewhere).
-step "four hosts in network namespaces"
-bash deploy/netns-test.sh
+# The swarm across four network namespaces, a router per host: a partition and its heal, then a killed router
+# (root only; skips elsewhere). Both modes of coordination.
+step "four hosts in network namespaces, decentralised"
+MODE=decentralised bash deploy/netns-test.sh
+step "four hosts in network namespaces, central"
+MODE=central bash deploy/netns-test.sh
 step "done"

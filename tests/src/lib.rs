@@ -89,7 +89,7 @@ impl TestSwarm {
         let mut tries = 0;
         let observer = loop {
             file.zenoh.router = format!("{scheme}/127.0.0.1:{}", free_port());
-            match Observer::open(&file.zenoh, &keys, true, false).await {
+            match Observer::open(&file.zenoh, &keys, Some(Identity::Launcher), false).await {
                 Ok(o) => break o,
                 Err(e) if tries < 5 => {
                     tries += 1;

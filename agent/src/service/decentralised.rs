@@ -162,7 +162,10 @@ impl Decentralised {
         // 2. The neighbours' reports.
         let audible = self.heard.footprints(step, &footprint, &self.coordination);
         let wanted = self.peers.to_hear(own, &audible);
-        let (reports, missing) = ask_reports(session, &wanted, step, deadline, shell).await;
+        let (reports, missing) = match self.ask_reports(shell, session, inbox, stop, (&wanted, step), deadline).await {
+            Ok(heard) => heard,
+            Err(w) => return Ok(w),
+        };
         unheard.extend(missing);
 
         // 3. Its own Δ_i, and the members' statuses.
@@ -215,47 +218,68 @@ impl Decentralised {
             }
         }
     }
-}
 
-/// The reports of step `step` of the UAVs `wanted`, asked for all at once and taken until `deadline`; and the
-/// UAVs whose report did not come (or was refused: another UAV's, another step's, undecodable).
-async fn ask_reports(
-    session: &zenoh::Session,
-    wanted: &[UavId],
-    step: u64,
-    deadline: tokio::time::Instant,
-    shell: &mut Shell,
-) -> (Vec<DetectionReport>, Vec<UavId>) {
-    let timeout = deadline.saturating_duration_since(tokio::time::Instant::now());
-    let mut asked = Vec::with_capacity(wanted.len());
-    for &uav in wanted {
-        let key = shell.keys.detections(uav);
-        match session.get(format!("{key}?step={step}")).timeout(timeout).await {
-            Ok(replies) => asked.push((uav, key, replies)),
-            Err(e) => tracing::warn!(%uav, "cannot ask for its report: {e}"),
-        }
-    }
-    let (mut reports, mut missing) = (Vec::new(), Vec::new());
-    for (uav, key, replies) in asked {
-        let mut got = None;
-        while let Ok(reply) = replies.recv_async().await {
-            let Ok(sample) = reply.result() else { continue };
-            let bytes = sample.payload().to_bytes();
-            let refusals = shell.node.refusals_mut();
-            if sample.key_expr().as_str() != key {
-                refusals.refuse("report", sample.key_expr().as_str(), "wrong_key");
-                continue;
-            }
-            match refusals.decode::<DetectionReport>("report", &key, &bytes) {
-                Some(r) if r.uav == uav && r.step == step && got.is_none() => got = Some(r),
-                Some(_) => refusals.refuse("report", &key, "uav_or_step_mismatch"),
-                None => {}
+    /// The reports of step `step` of the UAVs `wanted`, asked for all at once and taken until `deadline`, and
+    /// the UAVs whose report did not come (or was refused: another UAV's, another step's, undecodable). While it
+    /// waits the inbox is served: a neighbour whose liveliness goes is not waited for (a query routed to a dead
+    /// host is not always closed before its timeout); a newer frame or a stop ends the wait (`Err`).
+    async fn ask_reports(
+        &mut self,
+        shell: &mut Shell,
+        session: &zenoh::Session,
+        inbox: &mut Inbox<Event>,
+        stop: &mut (impl std::future::Future<Output = ()> + Unpin),
+        (wanted, step): (&[UavId], u64),
+        deadline: tokio::time::Instant,
+    ) -> Result<(Vec<DetectionReport>, Vec<UavId>), Waited> {
+        let timeout = deadline.saturating_duration_since(tokio::time::Instant::now());
+        let mut asked = Vec::with_capacity(wanted.len());
+        for &uav in wanted {
+            let key = shell.keys.detections(uav);
+            match session.get(format!("{key}?step={step}")).timeout(timeout).await {
+                Ok(replies) => asked.push((uav, key, replies)),
+                Err(e) => tracing::warn!(%uav, "cannot ask for its report: {e}"),
             }
         }
-        match got {
-            Some(r) => reports.push(r),
-            None => missing.push(uav),
+        let (mut reports, mut missing) = (Vec::new(), Vec::new());
+        for (uav, key, replies) in asked {
+            let mut got = None;
+            while !self.heard.is_gone(uav) {
+                tokio::select! {
+                    _ = &mut *stop => return Err(Waited::Stop),
+                    reply = replies.recv_async() => {
+                        let Ok(reply) = reply else { break }; // every reply came, or the timeout
+                        let Ok(sample) = reply.result() else { continue };
+                        let bytes = sample.payload().to_bytes();
+                        let refusals = shell.node.refusals_mut();
+                        if sample.key_expr().as_str() != key {
+                            refusals.refuse("report", sample.key_expr().as_str(), "wrong_key");
+                            continue;
+                        }
+                        match refusals.decode::<DetectionReport>("report", &key, &bytes) {
+                            Some(r) if r.uav == uav && r.step == step && got.is_none() => got = Some(r),
+                            Some(_) => refusals.refuse("report", &key, "uav_or_step_mismatch"),
+                            None => {}
+                        }
+                    }
+                    event = inbox.recv() => match event {
+                        None => return Err(Waited::Stop),
+                        Some(Event::Frame(k, bytes)) => {
+                            if let Some(f) = shell.decode::<SensorFrame>(inbox, &k, &bytes)
+                                && shell.node.accepts(&f)
+                            {
+                                return Err(Waited::Overtaken(f));
+                            }
+                        }
+                        Some(other) => self.on_event(other, shell.node.refusals_mut(), inbox, &shell.keys),
+                    },
+                }
+            }
+            match got {
+                Some(r) => reports.push(r),
+                None => missing.push(uav),
+            }
         }
+        Ok((reports, missing))
     }
-    (reports, missing)
 }

@@ -18,8 +18,8 @@ use std::path::Path;
 /// Names every certificate of the router carries besides `hosts`.
 const LOCAL_NAMES: [&str; 2] = ["127.0.0.1", "localhost"];
 
-/// Makes a new CA in `dir` and issues a certificate for each of `identities`; the launcher's names `hosts`
-/// (addresses or DNS names where the router listens) besides loopback. Refuses to overwrite a CA.
+/// Makes a new CA in `dir` and issues a certificate for each of `identities`; the launcher's and the mesh
+/// routers' name `hosts` (addresses or DNS names where a router listens) besides loopback. Refuses to overwrite a CA.
 pub fn issue(dir: &Path, swarm: &str, identities: &[Identity], hosts: &[String]) -> anyhow::Result<()> {
     if dir.join("ca.pem").exists() {
         anyhow::bail!("{} already holds a CA (ca.pem): choose another directory", dir.display());
@@ -30,7 +30,7 @@ pub fn issue(dir: &Path, swarm: &str, identities: &[Identity], hosts: &[String])
     write(dir, "ca.key", &ca.key().serialize_pem(), true)?;
     for &identity in identities {
         let mut names: Vec<String> = LOCAL_NAMES.iter().map(|s| s.to_string()).collect();
-        if identity == Identity::Launcher {
+        if matches!(identity, Identity::Launcher | Identity::Router) {
             names.extend(hosts.iter().cloned());
         }
         let (cert, key) = make_leaf(&identity.common_name(), &names, &ca)?;

@@ -93,7 +93,8 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
     let keys = Keys::new(&RunName::new(&file.run.name)?);
     // The last frames are kept for the pictures; only the last few steps' are asked for (see `keep_frames`).
     const FRAMES_FROM_END: u64 = 3;
-    let mut observer = Observer::open(&file.zenoh, &keys, true, file.run.steps <= FRAMES_FROM_END).await?;
+    let mut observer =
+        Observer::open(&file.zenoh, &keys, Some(Identity::Launcher), file.run.steps <= FRAMES_FROM_END).await?;
     let mut procs = Processes::new(bins, &out, &config_path).context("cannot prepare the run directory")?;
     let start = |r: std::io::Result<()>, what: &str| r.with_context(|| format!("cannot start {what}"));
     if let Some(v) = &view {

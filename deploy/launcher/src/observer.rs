@@ -7,7 +7,7 @@ use anyhow::Context;
 use convcao_agent::peers::Peers;
 use convcao_process::config::ZenohSection;
 use convcao_process::net::NetConfig;
-use convcao_process::security::MAX_AGENT_IDS;
+use convcao_process::security::{Identity, MAX_AGENT_IDS};
 use convcao_proto::keys::Keys;
 use convcao_proto::messages::{PeerStatus, SensorFrame, StepContributions, Tick};
 use convcao_proto::{Refusals, UavId, decode};
@@ -37,12 +37,17 @@ pub struct Observer {
 }
 
 impl Observer {
-    /// Opens the router on `[zenoh] router` (`as_router`), or joins an existing one as a client.
-    pub async fn open(z: &ZenohSection, keys: &Keys, as_router: bool, keep_frames: bool) -> anyhow::Result<Self> {
-        let net = if as_router {
-            NetConfig::router_of(z, keys, MAX_AGENT_IDS)
-        } else {
-            NetConfig::client_of(z, convcao_process::security::Identity::Launcher)
+    /// Opens a router on `[zenoh] router`, linked to `[zenoh] mesh`, presenting `router`'s certificate (the
+    /// launcher's, or a mesh router's); or, `None`, joins an existing one as the launcher's client.
+    pub async fn open(
+        z: &ZenohSection,
+        keys: &Keys,
+        router: Option<Identity>,
+        keep_frames: bool,
+    ) -> anyhow::Result<Self> {
+        let net = match router {
+            Some(identity) => NetConfig::router_of(z, keys, MAX_AGENT_IDS, identity),
+            None => NetConfig::client_of(z, Identity::Launcher),
         };
         let session = net.open().await.with_context(|| format!("cannot open the run's router on {}", z.router))?;
         // Progress only: when the launcher falls behind, a dropped step shows as a jump of the bar.

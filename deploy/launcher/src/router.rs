@@ -1,26 +1,30 @@
-//! `swarm router`: the run's Zenoh router on its own, for a swarm whose processes run on several hosts. It
-//! listens on `[zenoh] router` with the run's access-control list (when the run is secured), prints the
-//! coordinator's steps as they pass, and ends after the run's last step or on Ctrl-C / SIGTERM. The same router
-//! configuration can be written out for `zenohd` ([`zenohd_config`]).
+//! `swarm router`: a Zenoh router of the run on its own, for a swarm whose processes run on several hosts —
+//! the run's one router, or one per host meshed with the others' (`[zenoh] mesh`). It listens on
+//! `[zenoh] router` with the run's access-control list (when the run is secured), presenting the `router`
+//! certificate to its clients and to the other routers, prints the steps as they pass, and ends after the run's
+//! last step or on Ctrl-C / SIGTERM. The same router configuration can be written out for `zenohd`
+//! ([`zenohd_config`]).
 
 use crate::observer::Observer;
 use anyhow::Context;
+use convcao_process::security::{Identity, MAX_AGENT_IDS};
 use convcao_proto::keys::{Keys, RunName};
 use convcao_run_file::SwarmFile;
 use std::time::{Duration, Instant};
 
 /// The Zenoh configuration of the run's router, for `zenohd -c FILE` instead of `swarm router`: the same
-/// endpoint, TLS files (the `launcher` identity's) and access-control list.
+/// endpoint and mesh, TLS files (the `router` identity's) and access-control list.
 pub fn zenohd_config(file: &SwarmFile) -> anyhow::Result<String> {
     let keys = Keys::new(&RunName::new(&file.run.name)?);
-    let net = convcao_process::net::NetConfig::router_of(&file.zenoh, &keys, convcao_process::security::MAX_AGENT_IDS);
+    let net = convcao_process::net::NetConfig::router_of(&file.zenoh, &keys, MAX_AGENT_IDS, Identity::Router);
     Ok(net.zenoh()?.to_string())
 }
 
 /// Routes the run described by `file` until its last step, or `idle` without any step after the first.
 pub async fn route(file: &SwarmFile, idle: Duration) -> anyhow::Result<()> {
     let keys = Keys::new(&RunName::new(&file.run.name)?);
-    let mut observer = Observer::open(&file.zenoh, &keys, true, false).await.context("cannot start the router")?;
+    let mut observer =
+        Observer::open(&file.zenoh, &keys, Some(Identity::Router), false).await.context("cannot start the router")?;
     eprintln!("swarm router: listening on {} for run {:?}", file.zenoh.router, file.run.name);
     let stop = convcao_process::net::shutdown_signal();
     tokio::pin!(stop);
@@ -69,7 +73,7 @@ mod tests {
         let acl = back.get_json("access_control/default_permission").unwrap();
         assert_eq!(acl, "\"deny\"");
         assert!(back.get_json("transport/link/tls/enable_mtls").unwrap().contains("true"));
-        assert!(text.contains("launcher.pem") && text.contains(&file.zenoh.router), "{text}");
+        assert!(text.contains("router.pem") && text.contains(&file.zenoh.router), "{text}");
         std::fs::remove_dir_all(&dir).ok();
     }
 }

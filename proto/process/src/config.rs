@@ -33,8 +33,13 @@ impl Default for RunSection {
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ZenohSection {
-    /// The router every process connects to (the launcher runs it, or `zenohd` on another host).
+    /// The router every process of this host connects to (the launcher runs it, or `swarm router`).
     pub router: String,
+    /// The routers of the other hosts, which this host's router connects to (`swarm router` and the launcher's
+    /// router only): a mesh of one router per host, each enforcing the access-control list for its own
+    /// clients, so that no one router carries every link. Empty: the one router of the run.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub mesh: Vec<String>,
     /// Link lease, milliseconds: a killed process is noticed within about this long.
     pub lease_ms: u64,
     /// A Zenoh configuration file for anything else; `router` and `lease_ms` override it.
@@ -52,6 +57,7 @@ impl Default for ZenohSection {
     fn default() -> Self {
         Self {
             router: "tls/127.0.0.1:7447".into(),
+            mesh: Vec::new(),
             lease_ms: 1000,
             config: None,
             certs: None,
@@ -237,6 +243,19 @@ impl Common {
         }
         if !(100..=60_000).contains(&self.zenoh.lease_ms) {
             return Err(field_error("zenoh.lease_ms", format!("{} is outside 100..=60000", self.zenoh.lease_ms)));
+        }
+        // A mesh is as secured as the run: every router link is of the router's scheme.
+        let scheme = |e: &str| e.split('/').next().unwrap_or("").to_owned();
+        if self.zenoh.mesh.len() > 64 {
+            return Err(field_error("zenoh.mesh", format!("{} routers, above 64", self.zenoh.mesh.len())));
+        }
+        if let Some(other) = self.zenoh.mesh.iter().find(|e| scheme(e) != scheme(&self.zenoh.router) || e.len() > 256) {
+            let reason = format!(
+                "{other:?} is not a {}/ endpoint like the router {}",
+                scheme(&self.zenoh.router),
+                self.zenoh.router
+            );
+            return Err(field_error("zenoh.mesh", reason));
         }
         // A tls/ router without certificates is refused where a session is opened (an in-process experiment
         // has none); certificates with a plain router would be silently unused.

@@ -135,16 +135,22 @@ impl NetConfig {
         }
     }
 
-    /// The run's router, listening where the clients connect, with the launcher's certificate and, when the run
-    /// is secured, the access-control list of a run whose agents have ids below `max_agents`.
-    pub fn router_of(z: &crate::config::ZenohSection, keys: &convcao_proto::keys::Keys, max_agents: u32) -> Self {
+    /// A router of the run, listening where this host's clients connect and linked to the other hosts' routers
+    /// (`[zenoh] mesh`), presenting `identity`'s certificate (the launcher's, or a mesh router's) and, when the
+    /// run is secured, enforcing the access-control list of a run whose agents have ids below `max_agents`.
+    pub fn router_of(
+        z: &crate::config::ZenohSection,
+        keys: &convcao_proto::keys::Keys,
+        max_agents: u32,
+        identity: Identity,
+    ) -> Self {
         let acl = z.certs.as_ref().map(|_| crate::security::access_control(keys, max_agents));
         Self {
             mode: Mode::Router,
             listen: vec![z.router.clone()],
-            connect: Vec::new(),
+            connect: z.mesh.clone(),
             acl,
-            ..Self::client_of(z, Identity::Launcher)
+            ..Self::client_of(z, identity)
         }
     }
 
@@ -196,17 +202,18 @@ impl NetConfig {
         if let Some(tls) = &self.tls {
             tls.check().map_err(NetError::Certs)?;
             let path = |p: &PathBuf| p.display().to_string();
-            let (cert, key) = match self.mode {
-                Mode::Router => ("listen_certificate", "listen_private_key"),
-                Mode::Client | Mode::Peer => ("connect_certificate", "connect_private_key"),
-            };
-            // Both ends present a certificate: the router learns who each client is from its common name.
-            let section = serde_json::json!({
+            // Both ends present a certificate: the router learns who each client is from its common name. A
+            // router presents its own to its clients and, linking to the other hosts' routers, to them.
+            let mut section = serde_json::json!({
                 "root_ca_certificate": path(&tls.ca),
-                cert: path(&tls.cert),
-                key: path(&tls.key),
+                "connect_certificate": path(&tls.cert),
+                "connect_private_key": path(&tls.key),
                 "enable_mtls": true,
             });
+            if self.mode == Mode::Router {
+                section["listen_certificate"] = path(&tls.cert).into();
+                section["listen_private_key"] = path(&tls.key).into();
+            }
             config.insert_json5("transport/link/tls", &section.to_string()).map_err(z)?;
         }
         if let Some(acl) = &self.acl {

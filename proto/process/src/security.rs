@@ -9,10 +9,11 @@
 //! | --- | --- | --- | --- |
 //! | `sim` | `sim/**`, `truth/**` | `uav/*/command`, `uav/*/spawn`, `uav/*/despawn` | declares `alive/sim/0`; follows `alive/agent/*` |
 //! | `coordinator` | `coordinator/**` | `sim/tick`, `uav/*/detections` | declares `alive/coordinator/0`; follows `alive/agent/*` |
-//! | `agent-N` | `uav/N/**` | `sim/uav/N/**`, `coordinator/contributions`, `sim/tick`, `uav/*/footprint`, `uav/*/status` | declares and queries `alive/agent/N` only |
+//! | `agent-N` | `uav/N/**` | `sim/uav/N/**`, `coordinator/contributions`, `sim/tick`, `uav/*/footprint`, `uav/*/status` | declares `alive/agent/N` only; follows `alive/agent/*` |
 //! | `recorder` | nothing | `sim/tick`, `uav/*/detections`, `uav/*/status` | follows `alive/agent/*` |
 //! | `viewer` | nothing | `coordinator/contributions`, `uav/*/detections` | follows `alive/agent/*` |
 //! | `launcher` | nothing | `coordinator/contributions`, `sim/uav/*/frame`, `sim/tick`, `uav/*/status` | follows `alive/**` |
+//! | `router` | the run's key space, both ways (another host's router: what its clients were let send) | | |
 //!
 //! Queries: `agent-N` answers queries on its own `uav/N/detections` only (its report of a step, for the neighbours
 //! that score with it in the decentralised mode) and may query every agent's `uav/*/detections`.
@@ -39,6 +40,9 @@ pub enum Identity {
     Viewer,
     /// The decentralised swarm's run log (`coordinator --record`): reads the reports and statuses, writes nothing.
     Recorder,
+    /// A router of the mesh (`swarm router`, one per host): forwards what the other routers' clients were let
+    /// send, so it is trusted with the run's whole key space, as the launcher's router is.
+    Router,
 }
 
 impl Identity {
@@ -50,6 +54,7 @@ impl Identity {
             Identity::Agent(id) => format!("agent-{id}"),
             Identity::Viewer => "viewer".into(),
             Identity::Recorder => "recorder".into(),
+            Identity::Router => "router".into(),
         }
     }
 
@@ -63,8 +68,8 @@ impl Identity {
 }
 
 /// The identities every run has, whatever its agents.
-const FIXED: [Identity; 5] =
-    [Identity::Launcher, Identity::Sim, Identity::Coordinator, Identity::Viewer, Identity::Recorder];
+const FIXED: [Identity; 6] =
+    [Identity::Launcher, Identity::Sim, Identity::Coordinator, Identity::Viewer, Identity::Recorder, Identity::Router];
 
 /// Where one identity's PEM files are: the CA that issued every certificate of the run, its own certificate
 /// and its private key.
@@ -96,6 +101,19 @@ impl CertFiles {
 fn rule(id: &str, messages: &[&str], flows: &[&str], keys: Vec<String>) -> Value {
     json!({ "id": id, "permission": "allow", "messages": messages, "flows": flows, "key_exprs": keys })
 }
+
+/// Everything a router link carries, for a mesh router (each message was checked by the router of its sender).
+const EVERY_MESSAGE: [&str; 9] = [
+    "put",
+    "delete",
+    "declare_subscriber",
+    "query",
+    "declare_queryable",
+    "reply",
+    "liveliness_token",
+    "declare_liveliness_subscriber",
+    "liveliness_query",
+];
 
 /// What an identity may publish (`writes`), subscribe to (`reads`), declare as its liveliness token, follow or
 /// query of the others' tokens, answer queries on (`serves`) and query (`asks`).
@@ -173,7 +191,9 @@ fn grant(keys: &Keys, identity: Identity) -> Grant {
                 keys.statuses_all(),
             ],
             token: Some(keys.alive(Role::Agent, id)),
-            watches: vec![keys.alive(Role::Agent, id)],
+            // Its own token (is another agent flying its id?), and who else is alive: a member that died is not
+            // waited for.
+            watches: vec![keys.alive_all(Role::Agent)],
             serves: vec![keys.detections(UavId(id))],
             asks: vec![keys.detections_all()],
         },
@@ -188,6 +208,7 @@ fn grant(keys: &Keys, identity: Identity) -> Grant {
             watches: vec![keys.alive_all(Role::Agent)],
             ..Grant::default()
         },
+        Identity::Router => Grant::default(), // see access_control
         Identity::Launcher => Grant {
             reads: vec![keys.contributions(), keys.frames_all(), keys.tick(), keys.statuses_all()],
             watches: vec![under("alive/**")],
@@ -202,7 +223,12 @@ pub fn access_control(keys: &Keys, max_agents: u32) -> Value {
     let (mut rules, mut subjects, mut policies) = (Vec::new(), Vec::new(), Vec::new());
     for identity in FIXED.into_iter().chain((0..max_agents).map(Identity::Agent)) {
         let name = identity.common_name();
-        let granted = grant(keys, identity).rules(&name);
+        let granted = match identity {
+            Identity::Router => {
+                vec![rule("router-all", &EVERY_MESSAGE, &["ingress", "egress"], vec![keys.all()])]
+            }
+            _ => grant(keys, identity).rules(&name),
+        };
         let ids: Vec<Value> = granted.iter().map(|r| r["id"].clone()).collect();
         rules.extend(granted);
         subjects.push(json!({ "id": name, "cert_common_names": [name] }));
@@ -256,7 +282,11 @@ mod tests {
         // Agents 0..3 only; unique rule ids (the router refuses duplicates).
         let subjects: Vec<&str> =
             acl["subjects"].as_array().unwrap().iter().map(|s| s["id"].as_str().unwrap()).collect();
-        assert_eq!(subjects, ["launcher", "sim", "coordinator", "viewer", "recorder", "agent-0", "agent-1", "agent-2"]);
+        assert_eq!(
+            subjects,
+            ["launcher", "sim", "coordinator", "viewer", "recorder", "router", "agent-0", "agent-1", "agent-2"]
+        );
+        assert_eq!(allowed(&acl, "router", "put", "ingress"), vec![keys.all()], "a mesh router forwards the run");
         // Queries: each agent answers on its own report only, and may ask every agent's.
         assert_eq!(allowed(&acl, "agent-1", "declare_queryable", "ingress"), vec![keys.detections(UavId(1))]);
         assert_eq!(allowed(&acl, "agent-1", "query", "ingress"), vec![keys.detections_all()]);

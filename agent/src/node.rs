@@ -63,6 +63,10 @@ pub struct AgentTimes {
     /// Sizes on the wire of the report and the command (0 when none was sent).
     pub report_bytes: usize,
     pub command_bytes: usize,
+    /// Payload bytes of every message but the frames the agent received since its previous step's line: Δ(k)
+    /// in the central mode; the ticks, footprints, statuses and its neighbours' reports in the decentralised.
+    #[serde(default)]
+    pub received_bytes: u64,
 }
 
 /// What a frame led to.

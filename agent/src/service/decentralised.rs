@@ -204,7 +204,7 @@ impl Decentralised {
             tokio::select! {
                 _ = &mut *stop => return Some(Waited::Stop),
                 _ = tokio::time::sleep_until(deadline) => return None,
-                event = inbox.recv() => match event {
+                event = inbox.recv() => match event.inspect(|e| shell.received += e.coordination_bytes()) {
                     None => return Some(Waited::Stop),
                     Some(Event::Frame(key, bytes)) => {
                         if let Some(f) = shell.decode::<SensorFrame>(inbox, &key, &bytes)
@@ -251,6 +251,7 @@ impl Decentralised {
                         let Ok(reply) = reply else { break }; // every reply came, or the timeout
                         let Ok(sample) = reply.result() else { continue };
                         let bytes = sample.payload().to_bytes();
+                        shell.received += bytes.len() as u64;
                         let refusals = shell.node.refusals_mut();
                         if sample.key_expr().as_str() != key {
                             refusals.refuse("report", sample.key_expr().as_str(), "wrong_key");
@@ -262,7 +263,7 @@ impl Decentralised {
                             None => {}
                         }
                     }
-                    event = inbox.recv() => match event {
+                    event = inbox.recv() => match event.inspect(|e| shell.received += e.coordination_bytes()) {
                         None => return Err(Waited::Stop),
                         Some(Event::Frame(k, bytes)) => {
                             if let Some(f) = shell.decode::<SensorFrame>(inbox, &k, &bytes)

@@ -30,6 +30,18 @@ enum Event {
     Alive(String, bool),
 }
 
+impl Event {
+    /// Its payload's size, for what the agent receives besides its frames (0 for a frame).
+    fn coordination_bytes(&self) -> u64 {
+        match self {
+            Event::Frame(..) | Event::Alive(..) => 0,
+            Event::Contributions(_, b) | Event::Tick(_, b) | Event::Footprint(_, b) | Event::Status(_, b) => {
+                b.len() as u64
+            }
+        }
+    }
+}
+
 /// What the agent listens to: dropping it undeclares them.
 struct Listening {
     _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
@@ -74,7 +86,7 @@ pub fn run(uav: UavId, file: &AgentFile, log: Option<&Path>) -> anyhow::Result<(
         let session = open_session(&file.common.zenoh, convcao_process::security::Identity::Agent(uav.0)).await?;
         let decentralised = (file.coordination.mode == CoordinationMode::Decentralised)
             .then(|| decentralised::Decentralised::new(uav, file));
-        let shell = Shell { node, keys, delta_timeout, log, decentralised };
+        let shell = Shell { node, keys, delta_timeout, log, decentralised, received: 0 };
         let result = shell.fly(&session).await;
         let _ = session.close().await;
         result
@@ -114,6 +126,8 @@ struct Shell {
     log: Option<std::fs::File>,
     /// The decentralised mode's own scoring; `None` in the central mode.
     decentralised: Option<decentralised::Decentralised>,
+    /// Payload bytes received besides the frames since the last step's line ([`AgentTimes::received_bytes`]).
+    received: u64,
 }
 
 impl Shell {
@@ -158,7 +172,7 @@ impl Shell {
                         }
                         continue;
                     }
-                    event = inbox.recv() => match event {
+                    event = inbox.recv() => match event.inspect(|e| self.received += e.coordination_bytes()) {
                         None => return Ok(()),
                         Some(Event::Contributions(..)) => continue, // for a step this agent is not in
                         Some(Event::Frame(key, bytes)) => match self.decode::<SensorFrame>(&inbox, &key, &bytes) {
@@ -195,8 +209,15 @@ impl Shell {
             publish(session, self.keys.detections(uav), encoded).await.map_err(z)?;
             let published = Instant::now();
             let report_us = wall_clock_us();
-            let mut times =
-                AgentTimes { frame_us, report_us, delta_us: None, command_us: None, report_bytes, command_bytes: 0 };
+            let mut times = AgentTimes {
+                frame_us,
+                report_us,
+                delta_us: None,
+                command_us: None,
+                report_bytes,
+                command_bytes: 0,
+                received_bytes: 0,
+            };
             let deadline = tokio::time::Instant::now() + self.delta_timeout;
             let waited = match self.decentralised.take() {
                 Some(mut d) => {
@@ -211,6 +232,7 @@ impl Shell {
                 Waited::Overtaken(f) => {
                     // Too late to command step k.
                     pending = Some(f);
+                    times.received_bytes = std::mem::take(&mut self.received);
                     if let Some(line) = self.node.abandon() {
                         self.write_log(StepLine { detect_ms, detect_cpu_ms, timeline: Some(times), ..line });
                     }
@@ -230,6 +252,7 @@ impl Shell {
             times.command_bytes = command.len();
             publish(session, self.keys.command(uav), command).await.map_err(z)?;
             times.command_us = Some(wall_clock_us());
+            times.received_bytes = std::mem::take(&mut self.received);
             self.write_log(StepLine {
                 detect_ms,
                 detect_cpu_ms,
@@ -259,7 +282,7 @@ impl Shell {
             tokio::select! {
                 _ = &mut *stop => return Waited::Stop,
                 _ = tokio::time::sleep_until(deadline) => return Waited::TimedOut(Vec::new()),
-                event = inbox.recv() => match event {
+                event = inbox.recv() => match event.inspect(|e| self.received += e.coordination_bytes()) {
                     None => return Waited::Stop,
                     Some(Event::Frame(key, bytes)) => {
                         if let Some(f) = self.decode::<SensorFrame>(inbox, &key, &bytes)

@@ -2,14 +2,17 @@
 //! sizes, against the rate its own render and detection CPU times allow, with where each step's time goes,
 //! what crosses each link, and what each kind of process costs.
 //!
-//! For each size n it runs `swarm run --uavs n` into `OUT/n-<n>` while sampling that run's processes from
-//! `/proc` ([`sample`]), then reads the run's `summary.json` (its rate, the ideal, the phases and the bytes per
-//! link). It writes `OUT/scale.json`, `OUT/scale.md` (the tables) and `OUT/scale.png` ([`report`]).
+//! For each size n and mode of coordination it runs `swarm run --uavs n` into `OUT/n-<n>` (the decentralised
+//! mode: `OUT/n-<n>-decentralised`) while sampling that run's processes from `/proc` ([`sample`]), then reads
+//! the run's `summary.json` (its rate, the ideal, the phases and the bytes per link) and its agents' logs (the
+//! bytes each received besides its frames). It writes `OUT/scale.json`, `OUT/scale.md` (the tables) and
+//! `OUT/scale.png` ([`report`]).
 
 pub mod report;
 pub mod sample;
 
 use anyhow::{Context, bail};
+use convcao_agent::peers::CoordinationMode;
 use convcao_launcher::outputs::phases::Phases;
 use sample::{ProcessCost, Watch};
 use serde::{Deserialize, Serialize};
@@ -21,6 +24,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ScaleRow {
     pub uavs: u32,
+    /// `central` (a coordinator) or `decentralised` (every agent scores its own Δ_i).
+    #[serde(default = "central")]
+    pub mode: String,
+    /// Mean payload bytes an agent received per step besides its frame (the agents' own count, past the
+    /// warm-up): Δ(k), or the tick, footprints, statuses and neighbours' reports.
+    #[serde(default)]
+    pub received_bytes_per_agent_step: f64,
     pub area: u8,
     pub steps: usize,
     pub steps_per_s: f64,
@@ -40,6 +50,10 @@ pub struct ScaleRow {
     pub added: Option<(u32, Option<u64>)>,
     pub phases_ms: Phases,
     pub cost: ProcessCost,
+}
+
+fn central() -> String {
+    "central".into()
 }
 
 impl ScaleRow {
@@ -77,6 +91,8 @@ pub struct ScalePlan {
     pub no_shared_memory: bool,
     /// After the sizes, one run that grows mid-run: `(start, more, at_step)` UAVs over area #3.
     pub grow: Option<(u32, u32, u64)>,
+    /// Each size is flown in each of these modes (the growing run in the first).
+    pub modes: Vec<CoordinationMode>,
 }
 
 impl ScalePlan {
@@ -92,19 +108,19 @@ pub fn bench(plan: &ScalePlan) -> anyhow::Result<Vec<ScaleRow>> {
     if plan.sizes.is_empty() {
         bail!("no sizes to run");
     }
-    std::fs::create_dir_all(&plan.out).with_context(|| format!("cannot create {}", plan.out.display()))?;
-    let links_only = plan.out.join("links-only.toml");
-    if plan.no_shared_memory {
-        std::fs::write(&links_only, "[zenoh]\nshared_memory_mb = 0\n")
-            .with_context(|| format!("cannot write {}", links_only.display()))?;
+    if plan.modes.is_empty() {
+        bail!("no mode of coordination to run");
     }
+    std::fs::create_dir_all(&plan.out).with_context(|| format!("cannot create {}", plan.out.display()))?;
     let mut rows = Vec::new();
-    let sizes = plan.sizes.iter().map(|&n| (n, None));
-    for (n, grow) in sizes.chain(plan.grow.map(|(n, more, at)| (n, Some((more, at))))) {
+    let sizes = plan.sizes.iter().flat_map(|&n| plan.modes.iter().map(move |&m| (n, m, None)));
+    let growing = plan.grow.map(|(n, more, at)| (n, plan.modes[0], Some((more, at))));
+    for (n, mode, grow) in sizes.chain(growing) {
         let area: u8 = if n >= plan.large_from || grow.is_some() { 3 } else { 1 };
+        let suffix = if mode == CoordinationMode::Decentralised { "-decentralised" } else { "" };
         let dir = match grow {
-            None => plan.out.join(format!("n-{n}")),
-            Some((more, at)) => plan.out.join(format!("n-{n}-add-{more}-at-{at}")),
+            None => plan.out.join(format!("n-{n}{suffix}")),
+            Some((more, at)) => plan.out.join(format!("n-{n}-add-{more}-at-{at}{suffix}")),
         };
         if dir.exists() {
             bail!("{} exists: choose a new --out", dir.display());
@@ -112,7 +128,8 @@ pub fn bench(plan: &ScalePlan) -> anyhow::Result<Vec<ScaleRow>> {
         let growing = grow.map_or(String::new(), |(more, at)| format!(", {more} more from step {at}"));
         // The growth run keeps --steps: its step of growth is given against them.
         let steps = if grow.is_some() { plan.steps } else { plan.steps_for(n) };
-        eprintln!("bench-scale: {n} UAVs over area #{area}{growing}, {steps} steps…");
+        let name = mode_name(mode);
+        eprintln!("bench-scale: {n} UAVs over area #{area}{growing}, {name}, {steps} steps…");
         let mut cmd = Command::new(&plan.swarm);
         cmd.args(["run", "--quiet", "--uavs", &n.to_string(), "--area", &area.to_string()])
             .args(["--steps", &steps.to_string(), "--seed", &plan.seed.to_string()])
@@ -121,8 +138,17 @@ pub fn bench(plan: &ScalePlan) -> anyhow::Result<Vec<ScaleRow>> {
         if plan.insecure {
             cmd.arg("--insecure");
         }
+        let mut config = String::new();
         if plan.no_shared_memory {
-            cmd.arg("--config").arg(&links_only);
+            config += "[zenoh]\nshared_memory_mb = 0\n";
+        }
+        if mode == CoordinationMode::Decentralised {
+            config += "[coordination]\nmode = \"decentralised\"\n";
+        }
+        if !config.is_empty() {
+            let path = plan.out.join(format!("n-{n}{suffix}.toml"));
+            std::fs::write(&path, config).with_context(|| format!("cannot write {}", path.display()))?;
+            cmd.arg("--config").arg(&path);
         }
         if let Some((more, at)) = grow {
             cmd.args(["--add-uavs", &more.to_string(), "--add-at-step", &at.to_string()]);
@@ -147,6 +173,8 @@ pub fn bench(plan: &ScalePlan) -> anyhow::Result<Vec<ScaleRow>> {
             serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))
         };
         let mut row = row(n, area, &read("summary.json")?, cost)?;
+        row.mode = name.to_string();
+        row.received_bytes_per_agent_step = received_per_agent_step(&dir.join("agents"));
         row.timed_out_steps = read("sim-summary.json")?["timed_out_steps"].as_u64().unwrap_or(0);
         if let Some((more, _)) = grow {
             let (_, records) = convcao_coordinator::runlog::RunLog::open(&dir.join("run.jsonl"))?;
@@ -158,11 +186,31 @@ pub fn bench(plan: &ScalePlan) -> anyhow::Result<Vec<ScaleRow>> {
     Ok(rows)
 }
 
+pub fn mode_name(mode: CoordinationMode) -> &'static str {
+    match mode {
+        CoordinationMode::Central => "central",
+        CoordinationMode::Decentralised => "decentralised",
+    }
+}
+
+/// The mean over the agents' log lines past the warm-up of the bytes each received besides its frame.
+fn received_per_agent_step(agents: &std::path::Path) -> f64 {
+    let timings = convcao_launcher::outputs::phases::read_agent_timings(agents);
+    let past: Vec<f64> = timings
+        .iter()
+        .filter(|(_, step, _, _)| *step >= convcao_launcher::outputs::phases::WARM_UP_STEPS)
+        .map(|(_, _, _, t)| t.received_bytes as f64)
+        .collect();
+    if past.is_empty() { 0.0 } else { past.iter().sum::<f64>() / past.len() as f64 }
+}
+
 /// A size's row from its run's `summary.json` and the sampled cost.
 fn row(uavs: u32, area: u8, summary: &serde_json::Value, cost: ProcessCost) -> anyhow::Result<ScaleRow> {
     let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
     Ok(ScaleRow {
         uavs,
+        mode: central(),
+        received_bytes_per_agent_step: 0.0,
         area,
         steps: summary["steps"].as_u64().unwrap_or(0) as usize,
         steps_per_s: number(&summary["steps_per_s"]),
@@ -234,6 +282,7 @@ mod tests {
             insecure: false,
             no_shared_memory: false,
             grow: None,
+            modes: vec![CoordinationMode::Central],
         };
         let steps = |p: &ScalePlan| [1, 2, 3, 4, 16, 64].map(|n| p.steps_for(n));
         assert_eq!(steps(&plan(40, 640)), [640, 320, 214, 160, 40, 40]);

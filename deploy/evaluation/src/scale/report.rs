@@ -110,11 +110,49 @@ pub fn tables(rows: &[ScaleRow]) -> String {
             kb(b.router_out),
         );
     }
+    s += &by_mode(rows);
     s
 }
 
-/// The size column: `64 + 16 (all from step 22)` for a run that grew.
+/// Central against decentralised, size by size (when both were flown): the bytes an agent receives per step
+/// besides its frame, and steps/s.
+fn by_mode(rows: &[ScaleRow]) -> String {
+    let find = |n: u32, mode: &str| rows.iter().find(|r| r.uavs == n && r.mode == mode && r.added.is_none());
+    let mut sizes: Vec<u32> = rows.iter().filter(|r| r.added.is_none()).map(|r| r.uavs).collect();
+    sizes.sort();
+    sizes.dedup();
+    let both: Vec<(&ScaleRow, &ScaleRow)> =
+        sizes.iter().filter_map(|&n| Some((find(n, "central")?, find(n, "decentralised")?))).collect();
+    let Some(&(first_c, first_d)) = both.first() else { return String::new() };
+    let mut s = String::from(
+        "\nCoordination, central against decentralised: payload bytes an agent receives per step besides its frame \
+         (the agents' own count, past the warm-up: Δ(k), or the tick, footprints, statuses and neighbours' \
+         reports), each against its value at the smallest size, and steps/s.\n\n\
+         | UAVs | central B | × | decentralised B | × | decentralised ÷ central | central steps/s | decentralised steps/s |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+    );
+    let times = |v: f64, base: f64| if base > 0.0 { format!("{:.2}", v / base) } else { "—".into() };
+    for (c, d) in both {
+        let (cb, db) = (c.received_bytes_per_agent_step, d.received_bytes_per_agent_step);
+        let _ = writeln!(
+            s,
+            "| {} | {cb:.0} | {} | {db:.0} | {} | {} | {:.2} | {:.2} |",
+            c.uavs,
+            times(cb, first_c.received_bytes_per_agent_step),
+            times(db, first_d.received_bytes_per_agent_step),
+            times(db, cb),
+            c.steps_per_s,
+            d.steps_per_s
+        );
+    }
+    s
+}
+
+/// The size column: `64 + 16 (all from step 22)` for a run that grew, `16 decentralised` for that mode.
 fn uavs(r: &ScaleRow) -> String {
+    if r.mode != "central" {
+        return format!("{} {}", r.uavs, r.mode);
+    }
     match r.added {
         None => r.uavs.to_string(),
         Some((more, Some(step))) => format!("{} + {more} (all from step {step})", r.uavs),
@@ -122,18 +160,38 @@ fn uavs(r: &ScaleRow) -> String {
     }
 }
 
-/// Two panels: steps/s and the ideal rate against n (both axes log₂), and the share of the step each part of
-/// its critical path takes.
+/// Three panels: steps/s and the ideal rate against n (both axes log₂), and the share of the step each part
+/// of its critical path takes, of the first mode flown; and the bytes an agent receives per step besides its
+/// frame, by mode.
 pub fn chart(rows: &[ScaleRow]) -> PlotResult<Image> {
-    let sizes: Vec<ScaleRow> = rows.iter().filter(|r| r.added.is_none()).cloned().collect();
+    let first = rows.first().map(|r| r.mode.clone()).unwrap_or_default();
+    let sizes: Vec<ScaleRow> = rows.iter().filter(|r| r.added.is_none() && r.mode == first).cloned().collect();
     if sizes.is_empty() {
         return Err(PlotError::Empty("no swarm size was measured"));
     }
-    render(1100, 460, |area| {
-        let cells = panels(area, 2, 2);
+    let all: Vec<ScaleRow> = rows.iter().filter(|r| r.added.is_none()).cloned().collect();
+    render(1500, 460, |area| {
+        let cells = panels(area, 3, 3);
         rate(&sizes).draw(&cells[0])?;
-        path(&sizes).draw(&cells[1])
+        path(&sizes).draw(&cells[1])?;
+        received(&all).draw(&cells[2])
     })
+}
+
+fn received(rows: &[ScaleRow]) -> LineChart {
+    let value = |r: &ScaleRow| log2(r.received_bytes_per_agent_step.max(1.0));
+    let (y0, y1) = span(rows.iter().map(value));
+    let y = Axis::new("bytes per agent and step (log scale)", (y0.floor() - 0.5, y1.ceil() + 0.5))
+        .ticks(Ticks::PowersOfTwo);
+    let mut chart = LineChart::new("What each agent receives besides its frame", uavs_axis(rows, (0.25, 0.25)), y);
+    for (mode, color) in [("central", RGBColor(30, 80, 180)), ("decentralised", RGBColor(200, 120, 40))] {
+        let points: Vec<(f64, f64)> =
+            rows.iter().filter(|r| r.mode == mode).map(|r| (log2(r.uavs as f64), value(r))).collect();
+        if !points.is_empty() {
+            chart.series.push(Series::line(mode, color, points).with_dots(3));
+        }
+    }
+    chart
 }
 
 fn log2(v: f64) -> f64 {
@@ -215,6 +273,8 @@ mod tests {
         let phases = Phases { critical_path, bytes_per_step, ..Phases::default() };
         ScaleRow {
             uavs,
+            mode: "central".into(),
+            received_bytes_per_agent_step: 60.0 + uavs as f64 * 40.0,
             area: 1,
             steps: 40,
             steps_per_s,
@@ -261,7 +321,17 @@ mod tests {
         let grown = ScaleRow { added: Some((16, Some(22))), ..row(64, 3.0, 4.0) };
         assert!(tables(std::slice::from_ref(&grown)).contains("| 64 + 16 (all from step 22) | #1 |"));
         let c = chart(&[r.clone(), row(16, 5.0, 12.5), grown]).unwrap();
-        assert_eq!((c.width, c.height), (1100, 460), "two panels side by side");
+        assert_eq!((c.width, c.height), (1500, 460), "three panels side by side");
+        // Both modes: the table of what an agent receives, size by size, against the smallest size.
+        let dec =
+            |n, b| ScaleRow { mode: "decentralised".into(), received_bytes_per_agent_step: b, ..row(n, 4.0, 12.5) };
+        let both = [r.clone(), row(16, 5.0, 12.5), dec(4, 1000.0), dec(16, 1500.0)];
+        let t = tables(&both);
+        assert!(t.contains("| 4 | 220 | 1.00 | 1000 | 1.00 | 4.55 | 20.00 | 4.00 |"), "{t}");
+        assert!(t.contains("| 16 | 700 | 3.18 | 1500 | 1.50 | 2.14 | 5.00 | 4.00 |"), "{t}");
+        assert!(t.contains("| 16 decentralised | #1 |"), "{t}");
+        assert!(!tables(std::slice::from_ref(&r)).contains("central against decentralised"), "one mode: no such table");
+        assert_eq!(received(&both).series.len(), 2, "a line per mode");
         let rate = rate(&[r.clone(), row(16, 5.0, 12.5)]);
         assert_eq!(rate.notes.len(), 2, "each size's share of its ideal, beside its point");
         assert_eq!(rate.notes[0].text, "40 % of ideal");

@@ -271,6 +271,7 @@ mod tests {
                     command_us: Some(t + 7_400),
                     report_bytes: 200 + 100 * uav as usize,
                     command_bytes: 32,
+                    received_bytes: 0,
                 };
                 agents.push((UavId(uav), k, 2.5, a));
             }

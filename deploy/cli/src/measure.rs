@@ -3,11 +3,11 @@
 
 use clap::Args;
 use convcao_agent::detect::DetectorConfig;
-use convcao_agent::peers::{CoordinationMode, Neighbourhood};
+use convcao_agent::peers::Neighbourhood;
 use convcao_evaluation::eval_detector::EvalOptions;
 use convcao_evaluation::experiment::command::{ExperimentOptions, parse_seeds};
 use convcao_evaluation::experiment::suite::Suite;
-use convcao_evaluation::scale::{ScalePlan, parse_grow};
+use convcao_evaluation::scale::{ScaleMode, ScalePlan, parse_grow};
 use convcao_in_process::Policy;
 use std::path::PathBuf;
 
@@ -143,18 +143,11 @@ pub struct ScaleArgs {
     /// none
     #[arg(long, default_value = "64+16@20", value_parser = grow_arg)]
     pub grow: GrowArg,
-    /// Modes of coordination to fly each size in, e.g. central,decentralised (the table of what each agent
+    /// Modes of coordination to fly each size in: central, decentralised (the connected neighbourhood),
+    /// decentralised-matching, decentralised-everyone, e.g. central,decentralised (the table of what each agent
     /// receives compares them size by size); the growing run flies the first
-    #[arg(long, value_delimiter = ',', default_value = "central", value_parser = mode_arg)]
-    pub modes: Vec<CoordinationMode>,
-}
-
-fn mode_arg(s: &str) -> Result<CoordinationMode, String> {
-    match s {
-        "central" => Ok(CoordinationMode::Central),
-        "decentralised" => Ok(CoordinationMode::Decentralised),
-        _ => Err(format!("{s:?} is not a mode of coordination: central or decentralised")),
-    }
+    #[arg(long, value_delimiter = ',', default_value = "central", value_parser = ScaleMode::parse)]
+    pub modes: Vec<ScaleMode>,
 }
 
 /// `--grow`: a growing run, or none.

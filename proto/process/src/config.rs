@@ -326,6 +326,12 @@ mod tests {
         assert!(e.starts_with("algorithm.preset"), "{e}");
         let c: Common = parse("[run]\narea = 4\n").unwrap();
         assert!(c.validate().unwrap_err().to_string().starts_with("run.area"));
+        // A mesh router of another scheme than the run's own router would be a link without TLS.
+        let c: Common = parse("[zenoh]\nmesh = [\"tcp/10.0.0.2:7447\"]\n").unwrap();
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.starts_with("zenoh.mesh") && e.contains("tls/"), "{e}");
+        let c: Common = parse("[zenoh]\nmesh = [\"tls/10.0.0.2:7447\"]\n").unwrap();
+        c.validate().unwrap();
         let c: Common = parse("[timeouts]\ndelta_ms = 100\n").unwrap();
         assert!(c.validate().unwrap_err().to_string().contains("detections_ms < delta_ms"));
         assert!(check_range("a.b", 0.5, 0.0, 1.0).is_ok());

@@ -12,7 +12,7 @@ pub mod report;
 pub mod sample;
 
 use anyhow::{Context, bail};
-use convcao_agent::peers::CoordinationMode;
+use convcao_agent::peers::Neighbourhood;
 use convcao_launcher::outputs::phases::Phases;
 use sample::{ProcessCost, Watch};
 use serde::{Deserialize, Serialize};
@@ -31,6 +31,10 @@ pub struct ScaleRow {
     /// warm-up): Δ(k), or the tick, footprints, statuses and neighbours' reports.
     #[serde(default)]
     pub received_bytes_per_agent_step: f64,
+    /// The decentralised modes: the mean number of reports a UAV scored its Δ_i with, its own included (the
+    /// run log's `heard`, past the warm-up).
+    #[serde(default)]
+    pub heard_per_uav: Option<f64>,
     pub area: u8,
     pub steps: usize,
     pub steps_per_s: f64,
@@ -92,7 +96,7 @@ pub struct ScalePlan {
     /// After the sizes, one run that grows mid-run: `(start, more, at_step)` UAVs over area #3.
     pub grow: Option<(u32, u32, u64)>,
     /// Each size is flown in each of these modes (the growing run in the first).
-    pub modes: Vec<CoordinationMode>,
+    pub modes: Vec<ScaleMode>,
 }
 
 impl ScalePlan {
@@ -117,7 +121,10 @@ pub fn bench(plan: &ScalePlan) -> anyhow::Result<Vec<ScaleRow>> {
     let growing = plan.grow.map(|(n, more, at)| (n, plan.modes[0], Some((more, at))));
     for (n, mode, grow) in sizes.chain(growing) {
         let area: u8 = if n >= plan.large_from || grow.is_some() { 3 } else { 1 };
-        let suffix = if mode == CoordinationMode::Decentralised { "-decentralised" } else { "" };
+        let suffix = match mode {
+            ScaleMode::Central => String::new(),
+            other => format!("-{}", other.name()),
+        };
         let dir = match grow {
             None => plan.out.join(format!("n-{n}{suffix}")),
             Some((more, at)) => plan.out.join(format!("n-{n}-add-{more}-at-{at}{suffix}")),
@@ -128,7 +135,7 @@ pub fn bench(plan: &ScalePlan) -> anyhow::Result<Vec<ScaleRow>> {
         let growing = grow.map_or(String::new(), |(more, at)| format!(", {more} more from step {at}"));
         // The growth run keeps --steps: its step of growth is given against them.
         let steps = if grow.is_some() { plan.steps } else { plan.steps_for(n) };
-        let name = mode_name(mode);
+        let name = mode.name();
         eprintln!("bench-scale: {n} UAVs over area #{area}{growing}, {name}, {steps} steps…");
         let mut cmd = Command::new(&plan.swarm);
         cmd.args(["run", "--quiet", "--uavs", &n.to_string(), "--area", &area.to_string()])
@@ -142,8 +149,9 @@ pub fn bench(plan: &ScalePlan) -> anyhow::Result<Vec<ScaleRow>> {
         if plan.no_shared_memory {
             config += "[zenoh]\nshared_memory_mb = 0\n";
         }
-        if mode == CoordinationMode::Decentralised {
-            config += "[coordination]\nmode = \"decentralised\"\n";
+        if let ScaleMode::Decentralised(neighbours) = mode {
+            let neighbours = serde_json::to_value(neighbours)?;
+            config += &format!("[coordination]\nmode = \"decentralised\"\nneighbours = {neighbours}\n");
         }
         if !config.is_empty() {
             let path = plan.out.join(format!("n-{n}{suffix}.toml"));
@@ -175,6 +183,7 @@ pub fn bench(plan: &ScalePlan) -> anyhow::Result<Vec<ScaleRow>> {
         let mut row = row(n, area, &read("summary.json")?, cost)?;
         row.mode = name.to_string();
         row.received_bytes_per_agent_step = received_per_agent_step(&dir.join("agents"));
+        row.heard_per_uav = heard_per_uav(&dir.join("run.jsonl"))?;
         row.timed_out_steps = read("sim-summary.json")?["timed_out_steps"].as_u64().unwrap_or(0);
         if let Some((more, _)) = grow {
             let (_, records) = convcao_coordinator::runlog::RunLog::open(&dir.join("run.jsonl"))?;
@@ -186,10 +195,36 @@ pub fn bench(plan: &ScalePlan) -> anyhow::Result<Vec<ScaleRow>> {
     Ok(rows)
 }
 
-pub fn mode_name(mode: CoordinationMode) -> &'static str {
-    match mode {
-        CoordinationMode::Central => "central",
-        CoordinationMode::Decentralised => "decentralised",
+/// How a size is flown: with a coordinator, or decentralised with the neighbourhood its agents hear.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ScaleMode {
+    Central,
+    Decentralised(Neighbourhood),
+}
+
+impl ScaleMode {
+    /// `central`, `decentralised` (the default neighbourhood, connected), `decentralised-matching`,
+    /// `decentralised-everyone`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ScaleMode::Central => "central",
+            ScaleMode::Decentralised(Neighbourhood::Connected) => "decentralised",
+            ScaleMode::Decentralised(Neighbourhood::Matching) => "decentralised-matching",
+            ScaleMode::Decentralised(Neighbourhood::Everyone) => "decentralised-everyone",
+        }
+    }
+
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let all = [
+            ScaleMode::Central,
+            ScaleMode::Decentralised(Neighbourhood::Connected),
+            ScaleMode::Decentralised(Neighbourhood::Matching),
+            ScaleMode::Decentralised(Neighbourhood::Everyone),
+        ];
+        all.into_iter().find(|m| m.name() == text).ok_or_else(|| {
+            let names: Vec<&str> = all.iter().map(|m| m.name()).collect();
+            format!("{text:?} is not a mode: {}", names.join(", "))
+        })
     }
 }
 
@@ -204,6 +239,17 @@ fn received_per_agent_step(agents: &std::path::Path) -> f64 {
     if past.is_empty() { 0.0 } else { past.iter().sum::<f64>() / past.len() as f64 }
 }
 
+/// The mean length of the run log's `heard` lists past the warm-up (`None`: the central mode has none).
+fn heard_per_uav(log: &std::path::Path) -> anyhow::Result<Option<f64>> {
+    let (_, records) = convcao_coordinator::runlog::RunLog::open(log)?;
+    let lens: Vec<usize> = records
+        .iter()
+        .filter(|r| r.step >= convcao_launcher::outputs::phases::WARM_UP_STEPS)
+        .flat_map(|r| r.uavs.iter().filter_map(|u| u.heard.as_ref().map(Vec::len)))
+        .collect();
+    Ok((!lens.is_empty()).then(|| lens.iter().sum::<usize>() as f64 / lens.len() as f64))
+}
+
 /// A size's row from its run's `summary.json` and the sampled cost.
 fn row(uavs: u32, area: u8, summary: &serde_json::Value, cost: ProcessCost) -> anyhow::Result<ScaleRow> {
     let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
@@ -211,6 +257,7 @@ fn row(uavs: u32, area: u8, summary: &serde_json::Value, cost: ProcessCost) -> a
         uavs,
         mode: central(),
         received_bytes_per_agent_step: 0.0,
+        heard_per_uav: None,
         area,
         steps: summary["steps"].as_u64().unwrap_or(0) as usize,
         steps_per_s: number(&summary["steps_per_s"]),
@@ -282,12 +329,20 @@ mod tests {
             insecure: false,
             no_shared_memory: false,
             grow: None,
-            modes: vec![CoordinationMode::Central],
+            modes: vec![ScaleMode::Central],
         };
         let steps = |p: &ScalePlan| [1, 2, 3, 4, 16, 64].map(|n| p.steps_for(n));
         assert_eq!(steps(&plan(40, 640)), [640, 320, 214, 160, 40, 40]);
         assert_eq!(steps(&plan(40, 0)), [40; 6], "0: --steps everywhere");
         assert_eq!(steps(&plan(100, 640)), [640, 320, 214, 160, 100, 100]);
+    }
+
+    #[test]
+    fn modes_are_named_and_parsed_back() {
+        for name in ["central", "decentralised", "decentralised-matching", "decentralised-everyone"] {
+            assert_eq!(ScaleMode::parse(name).unwrap().name(), name);
+        }
+        assert!(ScaleMode::parse("decentral").unwrap_err().contains("decentralised-matching"));
     }
 
     #[test]

@@ -114,36 +114,49 @@ pub fn tables(rows: &[ScaleRow]) -> String {
     s
 }
 
-/// Central against decentralised, size by size (when both were flown): the bytes an agent receives per step
-/// besides its frame, and steps/s.
+/// Every mode against the central one, size by size (when another was flown): the bytes an agent receives per
+/// step besides its frame, each against its value at the smallest size, and steps/s.
 fn by_mode(rows: &[ScaleRow]) -> String {
-    let find = |n: u32, mode: &str| rows.iter().find(|r| r.uavs == n && r.mode == mode && r.added.is_none());
+    let mut modes: Vec<&str> = Vec::new();
+    for r in rows.iter().filter(|r| r.added.is_none()) {
+        if !modes.contains(&r.mode.as_str()) {
+            modes.push(&r.mode);
+        }
+    }
+    if modes.len() < 2 {
+        return String::new();
+    }
     let mut sizes: Vec<u32> = rows.iter().filter(|r| r.added.is_none()).map(|r| r.uavs).collect();
     sizes.sort();
     sizes.dedup();
-    let both: Vec<(&ScaleRow, &ScaleRow)> =
-        sizes.iter().filter_map(|&n| Some((find(n, "central")?, find(n, "decentralised")?))).collect();
-    let Some(&(first_c, first_d)) = both.first() else { return String::new() };
+    let find = |n: u32, mode: &str| rows.iter().find(|r| r.uavs == n && r.mode == mode && r.added.is_none());
+    let smallest =
+        |mode: &str| sizes.iter().find_map(|&n| find(n, mode)).map_or(0.0, |r| r.received_bytes_per_agent_step);
     let mut s = String::from(
-        "\nCoordination, central against decentralised: payload bytes an agent receives per step besides its frame \
-         (the agents' own count, past the warm-up: Δ(k), or the tick, footprints, statuses and neighbours' \
-         reports), each against its value at the smallest size, and steps/s.\n\n\
-         | UAVs | central B | × | decentralised B | × | decentralised ÷ central | central steps/s | decentralised steps/s |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "\nCoordination by mode: payload bytes an agent receives per step besides its frame (the agents' own count, \
+         past the warm-up: Δ(k), or the tick, footprints, statuses and neighbours' reports) with × its value at \
+         the smallest size, the reports it scored with (its own included), and steps/s.\n\n| UAVs |",
     );
-    let times = |v: f64, base: f64| if base > 0.0 { format!("{:.2}", v / base) } else { "—".into() };
-    for (c, d) in both {
-        let (cb, db) = (c.received_bytes_per_agent_step, d.received_bytes_per_agent_step);
-        let _ = writeln!(
-            s,
-            "| {} | {cb:.0} | {} | {db:.0} | {} | {} | {:.2} | {:.2} |",
-            c.uavs,
-            times(cb, first_c.received_bytes_per_agent_step),
-            times(db, first_d.received_bytes_per_agent_step),
-            times(db, cb),
-            c.steps_per_s,
-            d.steps_per_s
-        );
+    for m in &modes {
+        let _ = write!(s, " {m} B | × | reports | steps/s |");
+    }
+    s += "\n|";
+    s += &" --- |".repeat(1 + 4 * modes.len());
+    s += "\n";
+    for &n in &sizes {
+        let _ = write!(s, "| {n} |");
+        for m in &modes {
+            match find(n, m) {
+                Some(r) => {
+                    let b = r.received_bytes_per_agent_step;
+                    let times = if smallest(m) > 0.0 { format!("{:.2}", b / smallest(m)) } else { "—".into() };
+                    let heard = r.heard_per_uav.map_or("—".into(), |h| format!("{h:.1}"));
+                    let _ = write!(s, " {b:.0} | {times} | {heard} | {:.2} |", r.steps_per_s);
+                }
+                None => s += " — | — | — | — |",
+            }
+        }
+        s += "\n";
     }
     s
 }
@@ -184,7 +197,14 @@ fn received(rows: &[ScaleRow]) -> LineChart {
     let y = Axis::new("bytes per agent and step (log scale)", (y0.floor() - 0.5, y1.ceil() + 0.5))
         .ticks(Ticks::PowersOfTwo);
     let mut chart = LineChart::new("What each agent receives besides its frame", uavs_axis(rows, (0.25, 0.25)), y);
-    for (mode, color) in [("central", RGBColor(30, 80, 180)), ("decentralised", RGBColor(200, 120, 40))] {
+    let colors = [RGBColor(30, 80, 180), RGBColor(200, 120, 40), RGBColor(40, 150, 90), RGBColor(120, 60, 160)];
+    let mut modes: Vec<&str> = Vec::new();
+    for r in rows {
+        if !modes.contains(&r.mode.as_str()) {
+            modes.push(&r.mode);
+        }
+    }
+    for (mode, color) in modes.into_iter().zip(colors.into_iter().cycle()) {
         let points: Vec<(f64, f64)> =
             rows.iter().filter(|r| r.mode == mode).map(|r| (log2(r.uavs as f64), value(r))).collect();
         if !points.is_empty() {
@@ -275,6 +295,7 @@ mod tests {
             uavs,
             mode: "central".into(),
             received_bytes_per_agent_step: 60.0 + uavs as f64 * 40.0,
+            heard_per_uav: None,
             area: 1,
             steps: 40,
             steps_per_s,
@@ -327,10 +348,10 @@ mod tests {
             |n, b| ScaleRow { mode: "decentralised".into(), received_bytes_per_agent_step: b, ..row(n, 4.0, 12.5) };
         let both = [r.clone(), row(16, 5.0, 12.5), dec(4, 1000.0), dec(16, 1500.0)];
         let t = tables(&both);
-        assert!(t.contains("| 4 | 220 | 1.00 | 1000 | 1.00 | 4.55 | 20.00 | 4.00 |"), "{t}");
-        assert!(t.contains("| 16 | 700 | 3.18 | 1500 | 1.50 | 2.14 | 5.00 | 4.00 |"), "{t}");
+        assert!(t.contains("| 4 | 220 | 1.00 | — | 20.00 | 1000 | 1.00 | — | 4.00 |"), "{t}");
+        assert!(t.contains("| 16 | 700 | 3.18 | — | 5.00 | 1500 | 1.50 | — | 4.00 |"), "{t}");
         assert!(t.contains("| 16 decentralised | #1 |"), "{t}");
-        assert!(!tables(std::slice::from_ref(&r)).contains("central against decentralised"), "one mode: no such table");
+        assert!(!tables(std::slice::from_ref(&r)).contains("Coordination by mode"), "one mode: no such table");
         assert_eq!(received(&both).series.len(), 2, "a line per mode");
         let rate = rate(&[r.clone(), row(16, 5.0, 12.5)]);
         assert_eq!(rate.notes.len(), 2, "each size's share of its ideal, beside its point");

@@ -3,14 +3,14 @@
 //!
 //! - Four UAVs over area #1, 40 steps, seed 0: the processes fly the in-process runner's decentralised swarm
 //!   bit for bit (J(k), every UAV's own Δ_i(k), whom it heard), while a second session holding agent 1's
-//!   certificate tries to speak for UAV 2 — its status and footprint on UAV 2's keys and an answer to queries
-//!   for UAV 2's report are refused at the router; a status for UAV 2 on its own key is refused by every agent.
+//!   certificate tries to speak for UAV 2 — its status, footprint and report on UAV 2's keys and an answer to
+//!   queries for UAV 2's report are refused at the router; a status for UAV 2 on its own key is refused by every agent.
 //! - SIGKILL one agent, then the recorder, mid-run: the others go on stepping each time, nothing is restarted.
 
 use convcao_in_process::{Policy, SharedDetector, fly};
 use convcao_process::net::{NetConfig, publish};
 use convcao_process::security::Identity;
-use convcao_proto::messages::{PeerFootprint, PeerStatus};
+use convcao_proto::messages::{DetectionReport, PeerFootprint, PeerStatus};
 use convcao_proto::{MonitorPose, UavId, decode, encode};
 use convcao_run_file::SwarmFile;
 use convcao_tests::TestSwarm;
@@ -59,9 +59,9 @@ async fn the_processes_fly_the_in_process_swarm_bit_for_bit_and_no_member_speaks
     // Everything that reaches the router on the agents' footprint and status keys, checked for the forgeries.
     let forged_seen = Arc::new(AtomicU64::new(0));
     let mut watch = Vec::new();
-    for key in [keys.statuses_all(), keys.footprints_all()] {
+    for key in [keys.statuses_all(), keys.footprints_all(), keys.detections_all()] {
         let seen = forged_seen.clone();
-        let two = [keys.status(UavId(2)), keys.footprint(UavId(2))];
+        let two = [keys.status(UavId(2)), keys.footprint(UavId(2)), keys.detections(UavId(2))];
         watch.push(
             swarm
                 .observer
@@ -70,7 +70,8 @@ async fn the_processes_fly_the_in_process_swarm_bit_for_bit_and_no_member_speaks
                 .callback(move |s| {
                     let bytes = s.payload().to_bytes();
                     let forged = decode::<PeerStatus>(&bytes).is_ok_and(|p| p.marginal == FORGED_MARGINAL)
-                        || decode::<PeerFootprint>(&bytes).is_ok_and(|f| f.pose.x == FORGED_X);
+                        || decode::<PeerFootprint>(&bytes).is_ok_and(|f| f.pose.x == FORGED_X)
+                        || decode::<DetectionReport>(&bytes).is_ok_and(|r| r.pose.x == FORGED_X);
                     if forged && two.iter().any(|k| k == s.key_expr().as_str()) {
                         seen.fetch_add(1, Ordering::Relaxed);
                     }
@@ -110,6 +111,9 @@ async fn the_processes_fly_the_in_process_swarm_bit_for_bit_and_no_member_speaks
                     detections: None,
                 };
                 publish(&attacker, k.status(two), encode(&forged_status(two, step))).await.unwrap();
+                let report =
+                    DetectionReport { uav: two, step, pose: footprint.pose, altitude: 20.0, detections: vec![] };
+                publish(&attacker, k.detections(two), encode(&report)).await.unwrap();
                 publish(&attacker, k.footprint(two), encode(&footprint)).await.unwrap();
                 // On its own key the router lets it through: the agents refuse a status that names another UAV.
                 publish(&attacker, k.status(UavId(1)), encode(&forged_status(two, step))).await.unwrap();
@@ -126,7 +130,7 @@ async fn the_processes_fly_the_in_process_swarm_bit_for_bit_and_no_member_speaks
     assert!(rounds > 10, "the attack ran {rounds} rounds");
 
     // Nothing forged reached the router on UAV 2's keys; no query for UAV 2's report reached agent 1's answer.
-    assert_eq!(forged_seen.load(Ordering::Relaxed), 0, "a forged status or footprint for UAV 2 got through");
+    assert_eq!(forged_seen.load(Ordering::Relaxed), 0, "a forged status, footprint or report for UAV 2 got through");
     let asker = member(&swarm, Identity::Agent(3)).await;
     let replies = asker.get(format!("{}?step=0", keys.detections(two))).timeout(Duration::from_secs(2)).await.unwrap();
     let mut answered = 0;

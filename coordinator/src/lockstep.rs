@@ -207,9 +207,13 @@ impl Lockstep {
         Ok(scored)
     }
 
-    /// Opens the tick's step, unless it is one already scored (after a restart) or already open.
+    /// Opens the tick's step, unless it is one already scored (after a restart), already open, or past the
+    /// run's last (the sim-server's final tick, which a recorder still waiting for statuses sees).
     fn open(&mut self, tick: &Tick, now: Instant) {
-        if tick.step < self.next_step || self.current.as_ref().is_some_and(|c| c.step >= tick.step) {
+        if tick.step < self.next_step
+            || tick.step >= self.steps
+            || self.current.as_ref().is_some_and(|c| c.step >= tick.step)
+        {
             return;
         }
         let in_world: BTreeSet<UavId> = tick.live.iter().copied().collect();
@@ -356,6 +360,11 @@ mod tests {
         let s = l.score(now).unwrap().unwrap();
         assert!(s.record.uavs.iter().all(|u| u.delta.is_some()));
         assert_eq!(l.next_step(), 2);
+        // The sim-server's final tick, past the run's last step (9), opens nothing.
+        let mut last = two_members(&[]);
+        last.on_tick(&k.tick(), &tick(9, &[0, 1]), now).unwrap();
+        assert!(last.on_tick(&k.tick(), &tick(10, &[0, 1]), now).unwrap().is_some(), "step 9 is scored");
+        assert!(last.done() && last.deadline(Duration::from_secs(1)).is_none(), "and step 10 is not opened");
     }
 
     #[test]

@@ -9,7 +9,8 @@
 #   host D (10.77.0.4): its router and agents 2 and 3
 #
 # A secured 70-step run, paced at 0.3 s a step (each host gets only its own certificates, as a real one would;
-# each agent runs from its `swarm bundle`, made for its host's router).
+# each agent runs from its `swarm bundle`, made for its host's router, and hosts C and D run their routers from a
+# bundle too, `swarm bundle --with-router`).
 # 1. At step 10 host C's link is cut for 5 s (`ip link set … down`), then restored: the cut must be noticed (steps
 #    without C's agents), host D's agents must go on stepping while C is away (at least 3 steps of the 5 s cut),
 #    and C's agents must come back.
@@ -117,12 +118,14 @@ host_dir a sim
 host_dir b recorder coordinator
 host_dir c
 host_dir d
-# The agents' hosts get a bundle each (`swarm bundle`): binary, ONNX Runtime, model, run file, certificates.
+# The agents' hosts get a bundle each (`swarm bundle`): binary, ONNX Runtime, model, run file, certificates; the
+# first agent's on each host also the host's router (`--with-router`).
 for id in 0 1 2 3; do
     host=$([ $id -lt 2 ] && echo c || echo d)
+    with_router=$([ $((id % 2)) = 0 ] && echo --with-router || true)
     run_file "$host" "$WORK/issued" >"$WORK/issued/swarm-$host.toml"
     "$BIN/swarm" bundle --agent $id --config "$WORK/issued/swarm-$host.toml" --certs "$WORK/issued" \
-        --out "$WORK/$host/agent-$id" --bin-dir "$BIN" >/dev/null
+        --out "$WORK/$host/agent-$id" --bin-dir "$BIN" $with_router >/dev/null
 done
 
 in_host() { # host, log name, command…
@@ -132,10 +135,14 @@ in_host() { # host, log name, command…
     PIDS+=($!)
 }
 declare -A ROUTER
-for h in a b c d; do
+for h in a b; do
     in_host $h router "$BIN/swarm" router --config "$WORK/$h/swarm.toml" --idle-s 60
     ROUTER[$h]=${PIDS[-1]}
 done
+in_host c router "$WORK/c/agent-0/router.sh" --idle-s 60
+ROUTER[c]=${PIDS[-1]}
+in_host d router "$WORK/d/agent-2/router.sh" --idle-s 60
+ROUTER[d]=${PIDS[-1]}
 sleep 0.5
 if [ "$MODE" = decentralised ]; then
     in_host b recorder "$BIN/coordinator" --record --config "$WORK/b/swarm.toml" --log "$WORK/b/run.jsonl"

@@ -158,6 +158,10 @@ struct BundleArgs {
     /// Directory of the agent binary [default: beside this executable]
     #[arg(long)]
     bin_dir: Option<PathBuf>,
+    /// Also the host's own router: `bin/swarm`, the router's certificate and `router.sh`, which starts
+    /// `swarm router` on the file's `[zenoh] router`, linked to its `[zenoh] mesh` (a router per host)
+    #[arg(long)]
+    with_router: bool,
 }
 
 #[derive(Args)]
@@ -224,9 +228,15 @@ fn main() -> ExitCode {
                 agent: args.agent,
                 out: args.out,
                 bin_dir,
+                with_router: args.with_router,
             };
             let run = convcao_launcher::bundle::bundle(&options)?;
-            println!("agent {} bundled; on its host: {}", options.agent, run.display());
+            let router = if options.with_router {
+                format!("{} & then ", options.out.join("router.sh").display())
+            } else {
+                String::new()
+            };
+            println!("agent {} bundled; on its host: {router}{}", options.agent, run.display());
             Ok(())
         }
         Command::Certs(args) => {

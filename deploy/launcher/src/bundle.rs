@@ -1,7 +1,8 @@
 //! `swarm bundle`: everything one agent host needs, in one directory to copy to it — the agent binary, ONNX
 //! Runtime (where the agent looks for it, beside its `bin/`), the detector model and its card, the run's file
 //! with its paths made relative to the bundle, the swarm's CA and that agent's certificate and key, and
-//! `run.sh`, which starts the agent from the bundle wherever it is unpacked.
+//! `run.sh`, which starts the agent from the bundle wherever it is unpacked. With the host's own router
+//! (`with_router`, a router per host): `bin/swarm`, the router's certificate and key, and `router.sh`.
 
 use anyhow::{Context, bail};
 use convcao_process::security::{CertFiles, Identity};
@@ -16,8 +17,10 @@ pub struct BundleOptions {
     pub agent: u32,
     /// The bundle's directory (must not exist).
     pub out: PathBuf,
-    /// Where the agent binary is.
+    /// Where the agent binary is (and `swarm`, with `with_router`).
     pub bin_dir: PathBuf,
+    /// Also the host's router: `bin/swarm`, `certs/router.{pem,key}` and `router.sh`.
+    pub with_router: bool,
 }
 
 /// Writes the bundle; returns the command that starts the agent from it.
@@ -57,6 +60,25 @@ pub fn bundle(opts: &BundleOptions) -> anyhow::Result<PathBuf> {
     copy(&certs.cert, &format!("certs/{name}.pem"))?;
     copy(&certs.key, &format!("certs/{name}.key"))?;
     set_mode(&out.join(format!("certs/{name}.key")), 0o600)?;
+    if opts.with_router {
+        let router = CertFiles::in_dir(&opts.certs, Identity::Router);
+        router.check().map_err(|e| anyhow::anyhow!("no certificate for the router: {e}"))?;
+        copy(&router.cert, "certs/router.pem")?;
+        copy(&router.key, "certs/router.key")?;
+        set_mode(&out.join("certs/router.key"), 0o600)?;
+        copy(&opts.bin_dir.join("swarm"), "bin/swarm")?;
+        set_mode(&out.join("bin/swarm"), 0o755)?;
+        let script = out.join("router.sh");
+        std::fs::write(
+            &script,
+            format!(
+                "#!/bin/sh\n# The router of this host for run {:?} ({}, linked to {:?}), from this bundle.\n\
+                 cd \"$(dirname \"$0\")\" && exec bin/swarm router --config swarm.toml \"$@\"\n",
+                file.run.name, file.zenoh.router, file.zenoh.mesh
+            ),
+        )?;
+        set_mode(&script, 0o755)?;
+    }
     // Paths relative to the bundle: run.sh starts the agent from there.
     file.zenoh.certs = Some(PathBuf::from("certs"));
     file.detector.model = PathBuf::from(&model);

@@ -112,7 +112,7 @@ impl TestSwarm {
                 );
             }
         }
-        let procs = Processes::new(bins, &dir, &config).unwrap();
+        let procs = Processes::new(bins, &dir, &config).unwrap().insecure(scheme == "tcp");
         Self { dir, file, keys, procs, observer, _turn: turn }
     }
 

@@ -172,6 +172,10 @@ struct RouterArgs {
     /// Fail when no step comes for this long once the run has started, seconds
     #[arg(long, default_value_t = 120, value_parser = clap::value_parser!(u64).range(1..=86_400))]
     idle_s: u64,
+    /// Allow a plain tcp/ endpoint: a router without TLS and without access control. Without it a tcp/ router
+    /// is refused
+    #[arg(long)]
+    insecure: bool,
 }
 
 #[derive(Args)]
@@ -214,6 +218,7 @@ fn main() -> ExitCode {
         Command::Router(args) => {
             let file = SwarmFile::load(&args.config)?;
             file.validate().context("invalid run file")?;
+            convcao_process::require_secured(&file.zenoh, args.insecure)?;
             let idle = std::time::Duration::from_secs(args.idle_s);
             convcao_process::runtime(1)?.block_on(convcao_launcher::router::route(&file, idle))
         }

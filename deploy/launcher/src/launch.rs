@@ -95,7 +95,9 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
     const FRAMES_FROM_END: u64 = 3;
     let mut observer =
         Observer::open(&file.zenoh, &keys, Some(Identity::Launcher), file.run.steps <= FRAMES_FROM_END).await?;
-    let mut procs = Processes::new(bins, &out, &config_path).context("cannot prepare the run directory")?;
+    let mut procs = Processes::new(bins, &out, &config_path)
+        .context("cannot prepare the run directory")?
+        .insecure(!file.zenoh.secured());
     let start = |r: std::io::Result<()>, what: &str| r.with_context(|| format!("cannot start {what}"));
     if let Some(v) = &view {
         // First, so that it is subscribed before step 0.

@@ -57,6 +57,8 @@ pub struct Processes {
     dir: PathBuf,
     config: PathBuf,
     children: BTreeMap<String, Child>,
+    /// The run's router is plain `tcp/`: every child is told so (`--insecure`), as each refuses one otherwise.
+    insecure: bool,
 }
 
 impl Processes {
@@ -64,7 +66,19 @@ impl Processes {
     pub fn new(bins: Binaries, dir: &Path, config: &Path) -> std::io::Result<Self> {
         std::fs::create_dir_all(dir.join("logs"))?;
         std::fs::create_dir_all(dir.join("agents"))?;
-        Ok(Self { bins, dir: dir.to_path_buf(), config: config.to_path_buf(), children: BTreeMap::new() })
+        Ok(Self {
+            bins,
+            dir: dir.to_path_buf(),
+            config: config.to_path_buf(),
+            children: BTreeMap::new(),
+            insecure: false,
+        })
+    }
+
+    /// The run is knowingly insecure (a plain `tcp/` router): its processes are started with `--insecure`.
+    pub fn insecure(mut self, insecure: bool) -> Self {
+        self.insecure = insecure;
+        self
     }
 
     fn spawn(&mut self, name: &str, program: &Path, args: &[String]) -> std::io::Result<()> {
@@ -74,8 +88,11 @@ impl Processes {
             .open(self.dir.join("logs").join(format!("{name}.log")))?;
         let mut command = Command::new(program);
         tie_to_launcher(&mut command);
+        // Last, after the subcommand whose option it is.
+        let insecure = self.insecure.then_some("--insecure");
         let child = command
             .args(args)
+            .args(insecure)
             .stdin(Stdio::null())
             .stdout(log.try_clone()?)
             .stderr(log)

@@ -43,6 +43,9 @@ pub struct LiveArgs {
     /// Stop when no step has come for this long, seconds
     #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..=86_400))]
     pub idle_s: u64,
+    /// Allow a plain tcp/ router (no TLS, no access control); without it a tcp/ router is refused
+    #[arg(long)]
+    pub insecure: bool,
 }
 
 enum Message {
@@ -65,6 +68,7 @@ pub fn live(args: &LiveArgs) -> anyhow::Result<()> {
     }
     let file = SwarmFile::load(&args.config)?;
     file.validate().context("invalid run file")?;
+    convcao_process::require_secured(&file.zenoh, args.insecure)?;
     let rec = sink::open(&file.run.id, file.run.uavs, &args.sink)?;
     let area = file
         .common()

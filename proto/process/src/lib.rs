@@ -90,9 +90,13 @@ pub struct RunFileArgs {
     /// The run's TOML file (`swarm default-config` prints one with every default); without it, the defaults
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Router endpoint, overriding [zenoh] router (e.g. tcp/10.0.0.5:7447 to span hosts)
+    /// Router endpoint, overriding [zenoh] router (e.g. tls/10.0.0.5:7447 to span hosts)
     #[arg(long)]
     pub router: Option<String>,
+    /// Allow a plain tcp/ router: no TLS and no access control, so anything that reaches the router can act
+    /// as this process or any other. For debugging only; without it a tcp/ router is refused
+    #[arg(long)]
+    pub insecure: bool,
 }
 
 impl RunFileArgs {
@@ -107,8 +111,26 @@ impl RunFileArgs {
         }
         let source = self.config.as_ref().map_or("the defaults".to_string(), |p| p.display().to_string());
         file.validate().with_context(|| format!("invalid run file ({source})"))?;
+        require_secured(&file.common_mut().zenoh, self.insecure)?;
         Ok(file)
     }
+}
+
+/// A process of a run joins a plain `tcp/` router only when told so (`--insecure`): secured unless told
+/// otherwise, on every process and not only in `swarm run`.
+pub fn require_secured(zenoh: &config::ZenohSection, insecure: bool) -> anyhow::Result<()> {
+    if zenoh.secured() {
+        return Ok(());
+    }
+    if !insecure {
+        anyhow::bail!(
+            "the router {} is not secured: this process would run without TLS and access control. Use a tls/ \
+             router with [zenoh] certs (`swarm certs`), or pass --insecure to this process",
+            zenoh.router
+        );
+    }
+    tracing::warn!(router = %zenoh.router, "--insecure: no TLS and no access control on this process's links");
+    Ok(())
 }
 
 /// Opens the Zenoh session of a run's process: a client of the run's router.

@@ -84,3 +84,28 @@ fn bad_arguments_are_refused() {
     let (ok, err) = swarm(&["replay", "/nonexistent-run"]);
     assert!(!ok && err.contains("not a run directory"), "{err}");
 }
+
+#[test]
+fn every_process_refuses_a_plain_tcp_router_unless_told_it_is_insecure() {
+    let dir = scratch("plain-tcp");
+    let file = dir.join("swarm.toml");
+    std::fs::write(&file, "[zenoh]\nrouter = \"tcp/127.0.0.1:9\"\n").unwrap();
+    let config = file.to_str().unwrap();
+    for (program, args) in [
+        (agent_bin(), vec!["run", "--id", "0", "--config", config]),
+        (binary("coordinator"), vec!["--config", config]),
+        (binary("sim-server"), vec!["run", "--config", config]),
+        (binary("swarm"), vec!["router", "--config", config]),
+    ] {
+        let name = program.file_name().unwrap().to_string_lossy().into_owned();
+        let out = Command::new(&program).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{name}: {err}");
+        assert!(err.contains("is not secured") && err.contains("--insecure"), "{name} does not say why: {err}");
+    }
+    // Told so, the agent goes past the check (and fails on the detector this file names, which is missing).
+    std::fs::write(&file, "[zenoh]\nrouter = \"tcp/127.0.0.1:9\"\n[detector]\nmodel = \"/nonexistent.onnx\"\n")
+        .unwrap();
+    let (ok, err) = run(agent_bin().to_str().unwrap(), &["run", "--id", "0", "--config", config, "--insecure"]);
+    assert!(!ok && !err.contains("is not secured") && err.contains("nonexistent"), "{err}");
+}

@@ -74,6 +74,8 @@ pub const MAX_UAVS: usize = 256;
 
 /// Commands and spawns beyond this are out of the world, metres.
 const WORLD_LIMIT_M: f64 = crate::city::HALF_EXTENT_M + 200.0;
+/// A start pose is farther than this from every UAV (planar, metres), asked for or drawn.
+const START_APART_M: f64 = 4.0;
 
 pub struct Lockstep {
     config: WorldConfig,
@@ -227,10 +229,36 @@ impl Lockstep {
                 continue; // an agent back after a restart: its UAV is still here
             }
             let slot = req.slot.unwrap_or(uav.0.min(255));
+            let altitude = crate::world::altitude_of_slot(slot);
+            let refused = if self.world.uavs.values().any(|u| u.altitude == altitude) {
+                Some("slot_taken")
+            } else {
+                req.start.and_then(|p| self.refused_start(&p, altitude))
+            };
+            if let Some(reason) = refused {
+                self.refusals.refuse("spawn", &self.keys.spawn(uav), reason);
+                continue;
+            }
             let pose = req.start.unwrap_or_else(|| self.spawn_pose(uav, slot));
             self.world.spawn(uav, slot, pose);
             self.spawned += 1;
             info!(%uav, slot, x = pose.x, y = pose.y, "spawned");
+        }
+    }
+
+    /// Why a requested start pose breaks the rules the sim's own start poses keep ([`Lockstep::spawn_pose`]):
+    /// inside the operational area, clear of the buildings at its altitude, more than [`START_APART_M`] from
+    /// every UAV.
+    fn refused_start(&self, p: &MonitorPose, altitude: f64) -> Option<&'static str> {
+        let area = self.config.shape.as_ref().unwrap_or(&self.world.city.areas[self.config.area]);
+        if !area.contains_with_margin(p.x, p.y, 0.0) {
+            Some("start_outside_area")
+        } else if self.world.city.height_at(p.x, p.y, 3.0) >= altitude - 2.0 {
+            Some("start_in_building")
+        } else if self.world.uavs.values().any(|u| u.pose.planar_distance(p) <= START_APART_M) {
+            Some("start_too_close")
+        } else {
+            None
         }
     }
 
@@ -242,7 +270,7 @@ impl Lockstep {
         for _ in 0..1000 {
             let p = sample_pose(&mut rng, area);
             let clear = self.world.city.height_at(p.x, p.y, 3.0) < altitude - 2.0;
-            let apart = self.world.uavs.values().all(|u| u.pose.planar_distance(&p) > 4.0);
+            let apart = self.world.uavs.values().all(|u| u.pose.planar_distance(&p) > START_APART_M);
             if clear && apart {
                 return p;
             }
@@ -325,7 +353,7 @@ mod tests {
     fn join(sim: &mut Lockstep, keys: &Keys, id: u32) {
         let uav = UavId(id);
         sim.on_liveliness(&keys.alive(Role::Agent, id), true);
-        sim.on_spawn(&keys.spawn(uav), &encode(&SpawnRequest { uav, slot: Some(0), start: None }));
+        sim.on_spawn(&keys.spawn(uav), &encode(&SpawnRequest { uav, slot: None, start: None }));
     }
 
     fn command(sim: &mut Lockstep, keys: &Keys, id: u32) -> Option<UavId> {
@@ -345,6 +373,31 @@ mod tests {
         assert_eq!(sim.refusals.counts.get("spawn:spawn_limit"), Some(&10));
         join(&mut sim, &keys, 3); // an agent back after a restart
         assert_eq!(sim.refusals.counts.get("spawn:spawn_limit"), Some(&10));
+    }
+
+    #[test]
+    fn a_spawn_on_top_of_another_uav_outside_the_area_or_in_its_slot_is_refused() {
+        let (mut sim, keys) = sim();
+        join(&mut sim, &keys, 0);
+        sim.apply_boundary();
+        let first = sim.world.uavs[&UavId(0)].pose;
+        let ask = |sim: &mut Lockstep, id: u32, slot: Option<u32>, start: Option<MonitorPose>| {
+            let uav = UavId(id);
+            sim.on_liveliness(&keys.alive(Role::Agent, id), true);
+            sim.on_spawn(&keys.spawn(uav), &encode(&SpawnRequest { uav, slot, start }));
+            sim.apply_boundary();
+            sim.world.uavs.contains_key(&uav)
+        };
+        let on_top = MonitorPose::new(first.x + 1.0, first.y, 0.0);
+        assert!(!ask(&mut sim, 1, None, Some(on_top)), "1 m from UAV 0");
+        assert!(!ask(&mut sim, 2, Some(0), None), "UAV 0's slot, so its altitude");
+        assert!(!ask(&mut sim, 3, None, Some(MonitorPose::new(400.0, 400.0, 0.0))), "outside the area");
+        for reason in ["start_too_close", "slot_taken", "start_outside_area"] {
+            assert_eq!(sim.refusals.counts.get(&format!("spawn:{reason}")), Some(&1), "{reason}");
+        }
+        // The sim's own draw for the same UAVs: placed, apart from UAV 0.
+        assert!(ask(&mut sim, 1, None, None));
+        assert!(sim.world.uavs[&UavId(1)].pose.planar_distance(&first) > START_APART_M);
     }
 
     #[test]

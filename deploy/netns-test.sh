@@ -75,7 +75,7 @@ done
 
 # The swarm's certificates, made on B: the mesh routers' certificate names every host's address. Each host gets
 # the CA, the router's certificate and its own identities only.
-"$BIN/swarm" certs --out "$WORK/issued" --agents 4 --name netns \
+"$BIN/swarm" certs --out "$WORK/issued" --agents 4 --run netns \
     --router-host 10.77.0.1 --router-host 10.77.0.2 --router-host 10.77.0.3 --router-host 10.77.0.4 >/dev/null
 run_file() { # host, certificate directory: the run's file on that host (its own router, the others' its mesh)
     local mesh="" other

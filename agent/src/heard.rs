@@ -2,12 +2,17 @@
 //! sim's tick lists the live UAVs), their footprints and their statuses. Plain data: the shell feeds it what
 //! the network brings and asks whom it still waits for.
 //!
+//! What a neighbour claims is checked against the sim's cameras of the step ([`convcao_score::claims`]), which
+//! the sim-server sends before the step's frames: a footprint or status whose pose is not the camera's is refused
+//! and does not take the real one's place (one that comes before the cameras is kept unchecked).
+//!
 //! Only the step being flown and the next [`STEPS_AHEAD`] are kept: a fast neighbour's message for the next step
 //! may come before this agent's frame, anything further ahead (or behind) is refused.
 
 use crate::peers::CoordinationSection;
 use convcao_proto::UavId;
-use convcao_proto::messages::{PeerFootprint, PeerStatus, Tick};
+use convcao_proto::messages::{PeerFootprint, PeerStatus, StepCameras, Tick, UavCamera};
+use convcao_score::claims::{self, Implausible};
 use std::collections::{BTreeMap, BTreeSet};
 
 /// Steps after the one being flown whose messages are kept.
@@ -17,6 +22,8 @@ pub const STEPS_AHEAD: u64 = 2;
 struct Round {
     /// From the tick of the step; `None` until it came.
     members: Option<BTreeSet<UavId>>,
+    /// The sim's cameras of the step; `None` until they came.
+    cameras: Option<BTreeMap<UavId, UavCamera>>,
     footprints: BTreeMap<UavId, PeerFootprint>,
     statuses: BTreeMap<UavId, PeerStatus>,
 }
@@ -30,6 +37,8 @@ pub enum Unheard {
     OutOfStep,
     /// A second message of the same UAV and step: the first is kept.
     Duplicate,
+    /// What it claims is not what the sim says.
+    Implausible(Implausible),
 }
 
 impl Unheard {
@@ -38,6 +47,7 @@ impl Unheard {
             Unheard::UavMismatch => "uav_mismatch",
             Unheard::OutOfStep => "out_of_step",
             Unheard::Duplicate => "duplicate",
+            Unheard::Implausible(why) => why.reason(),
         }
     }
 }
@@ -50,11 +60,14 @@ pub struct Heard {
     rounds: BTreeMap<u64, Round>,
     /// Members whose liveliness went, left out of the rounds until it comes back.
     gone: BTreeSet<UavId>,
+    /// The newest cameras from beyond the steps kept (an agent cut off comes back steps behind): the sim's, so
+    /// kept for when this agent reaches their step.
+    ahead_cameras: Option<StepCameras>,
 }
 
 impl Heard {
     pub fn new(uav: UavId) -> Self {
-        Self { uav, current: None, rounds: BTreeMap::new(), gone: BTreeSet::new() }
+        Self { uav, current: None, rounds: BTreeMap::new(), gone: BTreeSet::new(), ahead_cameras: None }
     }
 
     /// Starts flying `step`: earlier steps are forgotten. A step before the current one is a restarted
@@ -65,6 +78,9 @@ impl Heard {
         }
         self.current = Some(step);
         self.rounds.retain(|&s, _| s >= step && s <= step + STEPS_AHEAD);
+        if let Some(cameras) = self.ahead_cameras.take_if(|c| c.step <= step + STEPS_AHEAD) {
+            let _ = self.on_cameras(&cameras);
+        }
     }
 
     fn round(&mut self, step: u64) -> Result<&mut Round, Unheard> {
@@ -89,6 +105,21 @@ impl Heard {
         Ok(())
     }
 
+    /// The sim's cameras of a step.
+    pub fn on_cameras(&mut self, cameras: &StepCameras) -> Result<(), Unheard> {
+        if self.current.is_some_and(|c| cameras.step > c + STEPS_AHEAD) {
+            self.ahead_cameras = Some(cameras.clone());
+            return Ok(());
+        }
+        self.round(cameras.step)?.cameras = Some(claims::by_uav(cameras));
+        Ok(())
+    }
+
+    /// The sim's camera of `uav` at `step`, once the step's cameras came.
+    pub fn camera(&self, step: u64, uav: UavId) -> Option<&UavCamera> {
+        self.rounds.get(&step)?.cameras.as_ref()?.get(&uav)
+    }
+
     /// An agent's liveliness came or went: one that went is not waited for.
     pub fn on_liveliness(&mut self, uav: UavId, up: bool) {
         if up {
@@ -109,6 +140,10 @@ impl Heard {
             return Err(Unheard::UavMismatch);
         }
         let round = self.round(f.step)?;
+        if let Some(cameras) = &round.cameras {
+            let camera = cameras.get(&f.uav).ok_or(Unheard::Implausible(Implausible::NoCamera))?;
+            claims::check_pose(&f.pose, Some(f.altitude), camera).map_err(Unheard::Implausible)?;
+        }
         if round.footprints.contains_key(&f.uav) {
             return Err(Unheard::Duplicate);
         }
@@ -122,6 +157,10 @@ impl Heard {
             return Err(Unheard::UavMismatch);
         }
         let round = self.round(s.step)?;
+        if let Some(cameras) = &round.cameras {
+            let camera = cameras.get(&s.uav).ok_or(Unheard::Implausible(Implausible::NoCamera))?;
+            claims::check_pose(&s.pose, None, camera).map_err(Unheard::Implausible)?;
+        }
         if round.statuses.contains_key(&s.uav) {
             return Err(Unheard::Duplicate);
         }
@@ -246,5 +285,33 @@ mod tests {
         // A restarted simulator counts from 0 again: everything is forgotten.
         heard.open(0);
         assert_eq!(heard.missing_statuses(4), None);
+    }
+
+    #[test]
+    fn a_footprint_or_status_not_at_the_sims_camera_is_refused_and_does_not_take_the_real_ones_place() {
+        use convcao_proto::Point3;
+        use convcao_proto::messages::{CameraPose, Intrinsics};
+        let camera = |uav: u32, x: f64| UavCamera {
+            uav: UavId(uav),
+            pose: CameraPose { position: Point3::new(x, 0.0, 20.0), yaw: 0.0, pitch: -0.7, roll: 0.0 },
+            intrinsics: Intrinsics { width: 320, height: 240, fx: 160.0, fy: 160.0, cx: 160.0, cy: 120.0 },
+        };
+        let mut heard = Heard::new(UavId(0));
+        heard.open(3);
+        heard.on_cameras(&StepCameras { step: 3, cameras: vec![camera(0, 0.0), camera(1, 40.0)] }).unwrap();
+        assert_eq!(heard.camera(3, UavId(1)), Some(&camera(1, 40.0)));
+        let lie = Err(Unheard::Implausible(Implausible::PoseMismatch));
+        assert_eq!(heard.on_footprint(UavId(1), footprint(1, 3, 10.0)), lie, "not where the sim put it");
+        assert_eq!(heard.on_footprint(UavId(1), footprint(1, 3, 40.0)), Ok(()), "the real one still goes in");
+        assert_eq!(heard.on_status(UavId(1), status(1, 3)), lie, "its status claims x = 0");
+        let unknown = Err(Unheard::Implausible(Implausible::NoCamera));
+        assert_eq!(heard.on_footprint(UavId(2), footprint(2, 3, 0.0)), unknown, "the sim has no UAV 2");
+        assert_eq!(Unheard::Implausible(Implausible::PoseMismatch).reason(), "pose_mismatch");
+        // An agent steps behind (cut off, back) keeps the newest cameras for when it gets to their step.
+        let far = 3 + STEPS_AHEAD + 5;
+        heard.on_cameras(&StepCameras { step: far, cameras: vec![camera(1, 7.0)] }).unwrap();
+        assert_eq!(heard.camera(far, UavId(1)), None);
+        heard.open(far);
+        assert_eq!(heard.camera(far, UavId(1)), Some(&camera(1, 7.0)));
     }
 }

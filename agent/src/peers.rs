@@ -13,11 +13,14 @@
 //! scored by the same code. Plain data in, plain data out: the shell carries the messages.
 
 use convcao_process::config::{ConfigError, check_range};
-use convcao_proto::messages::{Contribution, DetectionReport, GroundBox, PeerFootprint, PeerStatus, StepContributions};
+use convcao_proto::messages::{
+    Contribution, DetectionReport, GroundBox, PeerFootprint, PeerStatus, StepContributions, Tick,
+};
 use convcao_proto::{MonitorPose, UavId};
 use convcao_score::local::{self, OwnPrevious};
 use convcao_score::{ContributionConfig, ScoreError, UavStep};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Who scores the step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -217,6 +220,71 @@ impl Peers {
     }
 }
 
+/// The decentralised swarm's progress, as an observer (the launcher, a viewer) sees it without a coordinator: step k is done when every
+/// member the sim's tick named has published its status (or a status of a later step came: the rest are late),
+/// and its J is the one of the status that heard the most (every member's, when one heard them all).
+#[derive(Debug, Default)]
+pub struct StatusSteps {
+    members: BTreeMap<u64, Vec<UavId>>,
+    statuses: BTreeMap<u64, Vec<PeerStatus>>,
+    /// The last step given out.
+    done: Option<u64>,
+}
+
+/// Steps kept while waiting for their statuses.
+const STEPS_KEPT: usize = 8;
+
+impl StatusSteps {
+    pub fn on_tick(&mut self, tick: &Tick) -> Vec<StepContributions> {
+        if self.done.is_some_and(|d| tick.step <= d) {
+            // A restarted simulator counts from 0 again.
+            *self = Self::default();
+        }
+        self.members.insert(tick.step, tick.live.clone());
+        self.trim();
+        self.ready()
+    }
+
+    pub fn on_status(&mut self, status: PeerStatus) -> Vec<StepContributions> {
+        if self.done.is_some_and(|d| status.step <= d) {
+            return Vec::new();
+        }
+        let kept = self.statuses.entry(status.step).or_default();
+        if kept.iter().all(|s| s.uav != status.uav) {
+            kept.push(status);
+        }
+        self.trim();
+        self.ready()
+    }
+
+    fn trim(&mut self) {
+        while self.members.len() > STEPS_KEPT {
+            self.members.pop_first();
+        }
+        while self.statuses.len() > STEPS_KEPT {
+            self.statuses.pop_first();
+        }
+    }
+
+    fn ready(&mut self) -> Vec<StepContributions> {
+        let mut out = Vec::new();
+        let newest = self.statuses.last_key_value().map(|(&k, _)| k);
+        while let Some((&step, statuses)) = self.statuses.first_key_value() {
+            let complete =
+                self.members.get(&step).is_some_and(|m| m.iter().all(|u| statuses.iter().any(|s| s.uav == *u)));
+            if !complete && newest == Some(step) {
+                break;
+            }
+            let (_, statuses) = self.statuses.pop_first().expect("a first");
+            let best = statuses.iter().max_by_key(|s| (s.heard.len(), std::cmp::Reverse(s.uav))).expect("not empty");
+            out.push(Peers::contributions(best, &statuses));
+            self.members.retain(|&k, _| k > step);
+            self.done = Some(step);
+        }
+        out
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -282,5 +350,35 @@ mod tests {
         c.validate().unwrap();
         let e = CoordinationSection { comm_range_m: Some(-1.0), ..c }.validate().unwrap_err();
         assert!(e.to_string().starts_with("coordination.comm_range_m"), "{e}");
+    }
+
+    fn observed(uav: u32, step: u64, heard: &[u32]) -> PeerStatus {
+        PeerStatus {
+            uav: UavId(uav),
+            step,
+            pose: MonitorPose::new(0.0, 0.0, 0.0),
+            marginal: 0.0,
+            own_score: 1.0,
+            delta: None,
+            heard_score: 5.0,
+            heard: heard.iter().map(|&u| UavId(u)).collect(),
+        }
+    }
+
+    #[test]
+    fn a_step_is_done_when_every_member_told_or_a_later_step_began() {
+        let mut steps = StatusSteps::default();
+        let tick = |step, live: &[u32]| Tick { step, sim_time_s: 0.0, live: live.iter().map(|&u| UavId(u)).collect() };
+        assert!(steps.on_status(observed(0, 0, &[0, 1])).is_empty(), "no tick yet");
+        assert!(steps.on_tick(&tick(0, &[0, 1])).is_empty(), "UAV 1 has not told");
+        let done = steps.on_status(observed(1, 0, &[0, 1]));
+        assert_eq!(done.len(), 1);
+        assert_eq!((done[0].step, done[0].score, done[0].contributions.len()), (0, 5.0, 2), "J of one that heard all");
+        // UAV 1 is silent at step 1: step 1 is given out when step 2's first status comes.
+        steps.on_tick(&tick(1, &[0, 1]));
+        assert!(steps.on_status(observed(0, 1, &[0])).is_empty());
+        let late = steps.on_status(observed(0, 2, &[0]));
+        assert_eq!(late.iter().map(|c| (c.step, c.score)).collect::<Vec<_>>(), vec![(1, 5.0)]);
+        assert!(steps.on_status(observed(1, 1, &[0, 1])).is_empty(), "step 1 is done");
     }
 }

@@ -9,15 +9,20 @@
 //!    its Δ message; the caller logs the one, then publishes the other.
 //!
 //! A message that does not decode, is out of range, comes from a key that is not its UAV's, or is for a past
-//! step is dropped and counted. A coordinator restarted on its log continues after the last logged step, with
+//! step is dropped and counted. A report is believed only when it is one its UAV's camera can have made
+//! ([`convcao_score::claims`]: the sim's pose, detections in the camera's view): the sim-server names every
+//! camera of step k before it sends the step's frames; a report that comes before them is held (at most
+//! [`UNCHECKED_PER_UAV`] per UAV and step) until they come. Only a believed report takes its UAV's place in the
+//! step, so a second process with the agent's certificate cannot push the real report out with a false one. A coordinator restarted on its log continues after the last logged step, with
 //! that step's detections as the previous ones. A restarted sim-server (its ticks count from 0 again, in a new
 //! world) starts the scoring afresh; the first step after it is marked.
 
 use crate::runlog::{StepRecord, UavRecord};
 use convcao_process::Membership;
 use convcao_proto::keys::Keys;
-use convcao_proto::messages::{Contribution, DetectionReport, StepContributions, Tick};
+use convcao_proto::messages::{Contribution, DetectionReport, StepCameras, StepContributions, Tick, UavCamera};
 use convcao_proto::{Message, Refusals, UavId};
+use convcao_score::claims::{self, Suspects};
 use convcao_score::{ContributionConfig, ScoreError};
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::{Duration, Instant};
@@ -34,6 +39,9 @@ pub const MAX_DETECTIONS_PER_CELL: usize = 16;
 /// Most detections stored for one step, all reports together: 64 UAVs of 64 (a 320 × 240 frame of this city holds
 /// 37 on average over the office parking lots of area #2, 79 at most).
 pub const MAX_STEP_DETECTIONS: usize = 4096;
+
+/// Reports of one UAV and step held until the step's cameras come.
+pub const UNCHECKED_PER_UAV: usize = 2;
 
 /// A scored step: what goes to the run log, and what goes to the agents.
 #[derive(Debug, Clone, PartialEq)]
@@ -60,8 +68,16 @@ pub struct Lockstep {
     /// The members of the last scored step.
     members: BTreeSet<UavId>,
     refusals: Refusals,
-    /// Reports by step, for the current step and any that arrive early.
+    /// Believed reports by step, for the current step and any that arrive early.
     reports: BTreeMap<u64, BTreeMap<UavId, DetectionReport>>,
+    /// The sim's cameras by step, from the open step on.
+    cameras: BTreeMap<u64, BTreeMap<UavId, UavCamera>>,
+    /// Reports that came before their step's cameras.
+    unchecked: BTreeMap<u64, BTreeMap<UavId, Vec<DetectionReport>>>,
+    /// Members whose reports were not believed.
+    suspects: Suspects,
+    /// Steps whose tick never came but whose reports did, scored when a later tick showed them gone by.
+    filled: Vec<Scored>,
     current: Option<Open>,
     /// The last scored step's measurements, for Δ.
     previous: Vec<UavRecord>,
@@ -83,6 +99,10 @@ impl Lockstep {
             members: last.map(|r| r.members.iter().copied().collect()).unwrap_or_default(),
             refusals: Refusals { counts: last.map(|r| r.rejected.clone()).unwrap_or_default() },
             reports: BTreeMap::new(),
+            cameras: BTreeMap::new(),
+            unchecked: BTreeMap::new(),
+            suspects: Suspects::default(),
+            filled: Vec::new(),
             current: None,
             previous: last.map(|r| r.uavs.clone()).unwrap_or_default(),
             next_step: last.map_or(0, |r| r.step + 1),
@@ -168,17 +188,62 @@ impl Lockstep {
             "too_many_detections"
         } else if densest_cell(&report, self.contribution.score.match_radius_m) > MAX_DETECTIONS_PER_CELL {
             "too_dense"
-        } else if stored.is_some_and(|r| r.contains_key(&uav)) {
-            "duplicate_report"
-        } else if stored_detections + report.detections.len() > MAX_STEP_DETECTIONS {
-            "step_full"
+        } else if let Some(cameras) = self.cameras.get(&report.step) {
+            // What it claims first: a false report is refused as such, whether or not the real one came.
+            if let Err(why) = claims::check_report(&report, cameras.get(&uav)) {
+                if self.suspects.refused(uav) {
+                    warn!(%uav, "flagged: its reports keep failing the checks against the sim");
+                }
+                why.reason()
+            } else if stored.is_some_and(|r| r.contains_key(&uav)) {
+                "duplicate_report"
+            } else if stored_detections + report.detections.len() > MAX_STEP_DETECTIONS {
+                "step_full"
+            } else {
+                let step = report.step;
+                self.reports.entry(step).or_default().insert(uav, report);
+                return Some((uav, step));
+            }
         } else {
-            let step = report.step;
-            self.reports.entry(step).or_default().insert(uav, report);
-            return Some((uav, step));
+            let held = self.unchecked.entry(report.step).or_default().entry(uav).or_default();
+            if held.len() < UNCHECKED_PER_UAV {
+                held.push(report);
+                return None;
+            }
+            "unchecked_full"
         };
         self.refusals.refuse("detections", key, reason);
         None
+    }
+
+    /// The sim's cameras of a step, from the key they came on: the reports held for them are checked now.
+    pub fn on_cameras(&mut self, key: &str, bytes: &[u8]) -> Vec<(UavId, u64)> {
+        match self.decode::<StepCameras>("cameras", key, bytes) {
+            Some(c) => self.cameras(&c),
+            None => Vec::new(),
+        }
+    }
+
+    /// Decoded cameras (see [`Lockstep::on_cameras`]); the UAVs and step of the held reports now stored.
+    pub fn cameras(&mut self, cameras: &StepCameras) -> Vec<(UavId, u64)> {
+        let step = cameras.step;
+        // Only the sim-server may send them; a restarted one's step 0 may come before its tick.
+        self.cameras.insert(step, claims::by_uav(cameras));
+        while self.cameras.len() > AHEAD_STEPS as usize + 2 {
+            self.cameras.pop_first();
+        }
+        let held = self.unchecked.remove(&step).unwrap_or_default();
+        let mut stored = Vec::new();
+        for (uav, reports) in held {
+            let key = self.keys.detections(uav);
+            stored.extend(reports.into_iter().filter_map(|r| self.report(uav, r, &key)));
+        }
+        stored
+    }
+
+    /// The members flagged because their reports keep failing the checks, with their refused reports.
+    pub fn flagged(&self) -> BTreeMap<UavId, u64> {
+        self.suspects.flagged()
     }
 
     /// A tick of the sim-server. Opens its step; when the sim moved on before the open step was complete,
@@ -197,14 +262,40 @@ impl Lockstep {
             self.current = None;
             self.previous.clear();
             self.reports.clear();
+            // Its cameras of this step came just before its tick; the rest are the old world's.
+            self.cameras.retain(|s, _| *s == tick.step);
+            self.unchecked.retain(|s, _| *s == tick.step);
             self.sim_restarted = true;
         }
         let scored = match &self.current {
             Some(open) if open.step < tick.step => self.score(now)?,
             _ => None,
         };
+        self.fill_lost_ticks(tick.step, now)?;
         self.open(tick, now);
         Ok(scored)
+    }
+
+    /// Steps before `step` whose tick never came (a message lost while a mesh's links change) but whose reports
+    /// did: each is scored from what came, with the last step's members, so that the log has every step. A gap
+    /// without reports (this process was not running, or the sim restarted) stays a gap.
+    fn fill_lost_ticks(&mut self, step: u64, now: Instant) -> Result<(), ScoreError> {
+        while self.current.is_none() && self.next_step < step && self.reports.contains_key(&self.next_step) {
+            let lost = self.next_step;
+            warn!(step = lost, "its tick never came: scored from the reports that did");
+            let members = self.members.intersection(self.membership.live()).copied().collect();
+            self.current = Some(Open { step: lost, opened: now, members });
+            if let Some(s) = self.score(now)? {
+                self.filled.push(s);
+            }
+        }
+        Ok(())
+    }
+
+    /// The steps scored by [`Lockstep::fill_lost_ticks`] since the last call, to log after the step returned by
+    /// the tick that revealed them.
+    pub fn take_filled(&mut self) -> Vec<Scored> {
+        std::mem::take(&mut self.filled)
     }
 
     /// Opens the tick's step, unless it is one already scored (after a restart), already open, or past the
@@ -237,6 +328,8 @@ impl Lockstep {
         let reports: Vec<DetectionReport> =
             self.reports.remove(&step).unwrap_or_default().into_values().filter(|r| members.contains(&r.uav)).collect();
         self.reports.retain(|s, _| *s > step);
+        self.cameras.retain(|s, _| *s > step);
+        self.unchecked.retain(|s, _| *s > step);
         self.next_step = step + 1;
         let started = Instant::now();
         let uavs: Vec<UavRecord> = reports
@@ -274,6 +367,7 @@ impl Lockstep {
             wait_ms,
             compute_ms,
             rejected: self.refusals.counts.clone(),
+            flagged: self.suspects.flagged().into_keys().collect(),
             resumed: std::mem::take(&mut self.resumed),
             sim_restarted: std::mem::take(&mut self.sim_restarted),
             timeline: None,
@@ -319,15 +413,54 @@ mod tests {
         encode(&Tick { step, sim_time_s: step as f64 * 2.0, live: live.iter().map(|&i| UavId(i)).collect() })
     }
 
+    /// UAV u's camera: 14 m up at (10 u, 0), looking along +x, 45° down.
+    fn camera(uav: u32) -> UavCamera {
+        UavCamera {
+            uav: UavId(uav),
+            pose: convcao_proto::messages::CameraPose {
+                position: Point3::new(10.0 * uav as f64, 0.0, 14.0),
+                yaw: 0.0,
+                pitch: -std::f64::consts::FRAC_PI_4,
+                roll: 0.0,
+            },
+            intrinsics: convcao_proto::messages::Intrinsics {
+                width: 320,
+                height: 240,
+                fx: 160.0,
+                fy: 160.0,
+                cx: 160.0,
+                cy: 120.0,
+            },
+        }
+    }
+
+    /// The sim's cameras of `step` for UAVs `uavs`.
+    fn cameras(step: u64, uavs: &[u32]) -> Vec<u8> {
+        encode(&StepCameras { step, cameras: uavs.iter().map(|&u| camera(u)).collect() })
+    }
+
+    /// Opens `step` as the sim-server does: its cameras, then its tick.
+    fn open(l: &mut Lockstep, step: u64, live: &[u32]) -> Option<Scored> {
+        let k = keys();
+        l.on_cameras(&k.cameras(), &cameras(step, live));
+        l.on_tick(&k.tick(), &tick(step, live), Instant::now()).unwrap()
+    }
+
+    /// UAV `uav`'s report from its camera: one car `x` metres past the image centre's ground point.
     fn report(uav: u32, step: u64, x: f64) -> Vec<u8> {
-        let car = Detection { class: ClassId::CAR, confidence: 0.9, point: Point3::new(x, 3.0, 0.7) };
-        encode(&DetectionReport {
+        encode(&report_of(uav, step, x))
+    }
+
+    fn report_of(uav: u32, step: u64, x: f64) -> DetectionReport {
+        let at = 10.0 * uav as f64;
+        let car = Detection { class: ClassId::CAR, confidence: 0.9, point: Point3::new(at + 14.0 + x, 3.0, 0.7) };
+        DetectionReport {
             uav: UavId(uav),
             step,
-            pose: MonitorPose::new(x, 0.0, 0.0),
+            pose: MonitorPose::new(at, 0.0, 0.0),
             altitude: 14.0,
             detections: vec![car],
-        })
+        }
     }
 
     fn two_members(log: &[StepRecord]) -> Lockstep {
@@ -343,7 +476,7 @@ mod tests {
         let k = keys();
         let mut l = two_members(&[]);
         let now = Instant::now();
-        assert!(l.on_tick(&k.tick(), &tick(0, &[0, 1]), now).unwrap().is_none());
+        assert!(open(&mut l, 0, &[0, 1]).is_none());
         l.on_report(&k.detections(UavId(0)), &report(0, 0, 0.0));
         assert!(!l.ready(), "still waiting for UAV 1");
         assert_eq!(l.waiting(), BTreeSet::from([UavId(1)]));
@@ -354,7 +487,7 @@ mod tests {
         assert!(s.message.contributions.iter().all(|c| c.delta.is_none()), "no previous step yet");
         assert_eq!(s.record.joined, vec![UavId(0), UavId(1)]);
         // Step 1: both have a previous step now, so both get a Δ.
-        l.on_tick(&k.tick(), &tick(1, &[0, 1]), now).unwrap();
+        open(&mut l, 1, &[0, 1]);
         l.on_report(&k.detections(UavId(0)), &report(0, 1, 1.0));
         l.on_report(&k.detections(UavId(1)), &report(1, 1, 10.0));
         let s = l.score(now).unwrap().unwrap();
@@ -371,7 +504,7 @@ mod tests {
     fn untrusted_reports_are_refused_and_counted() {
         let k = keys();
         let mut l = two_members(&[]);
-        l.on_tick(&k.tick(), &tick(3, &[0, 1]), Instant::now()).unwrap();
+        open(&mut l, 3, &[0, 1]);
         l.on_report(&k.detections(UavId(1)), &report(0, 3, 0.0)); // UAV 0's report on UAV 1's key
         l.on_report(&k.detections(UavId(0)), &report(0, 2, 0.0)); // a past step
         l.on_report(&k.detections(UavId(0)), &report(0, u64::MAX, 0.0)); // far ahead, no overflow
@@ -379,13 +512,15 @@ mod tests {
         assert_eq!(l.on_report(&k.detections(UavId(0)), b"nonsense"), None);
         l.on_report(&k.detections(UavId(7)), &report(7, 3, 0.0)); // not a member
         l.on_report(&k.detections(UavId(0)), &report(0, 5, 0.0)); // two steps ahead
-        let kept = l.on_report(&k.detections(UavId(1)), &report(1, 4, 0.0)); // the next step: kept
-        assert_eq!(kept, Some((UavId(1), 4)), "a stored report names its UAV and step");
+        // The next step, before its cameras: held, then stored when they come.
+        assert_eq!(l.on_report(&k.detections(UavId(1)), &report(1, 4, 0.0)), None);
+        let kept = l.on_cameras(&k.cameras(), &cameras(4, &[0, 1]));
+        assert_eq!(kept, vec![(UavId(1), 4)], "a stored report names its UAV and step");
         let twice = l.on_report(&k.detections(UavId(1)), &report(1, 4, 1.0));
         assert_eq!(twice, None, "a refused report is not stored");
         let mut crowd = decode::<DetectionReport>(&report(0, 3, 0.0)).unwrap();
         crowd.detections = (0..MAX_REPORT_DETECTIONS + 1)
-            .map(|i| Detection { point: Point3::new(i as f64 * 3.0, 0.0, 0.7), ..crowd.detections[0] })
+            .map(|i| Detection { point: Point3::new(14.0 + i as f64 * 0.3, 0.0, 0.7), ..crowd.detections[0] })
             .collect();
         l.report(UavId(0), crowd.clone(), &k.detections(UavId(0)));
         crowd.detections = vec![crowd.detections[0]; MAX_DETECTIONS_PER_CELL + 1]; // all on one spot
@@ -418,18 +553,79 @@ mod tests {
         let k = keys();
         let mut first = two_members(&[]);
         let now = Instant::now();
-        first.on_tick(&k.tick(), &tick(0, &[0, 1]), now).unwrap();
+        open(&mut first, 0, &[0, 1]);
         first.on_report(&k.detections(UavId(0)), &report(0, 0, 0.0));
         first.on_report(&k.detections(UavId(1)), &report(1, 0, 10.0));
         let logged = first.score(now).unwrap().unwrap().record;
         let mut again = two_members(std::slice::from_ref(&logged));
         assert_eq!(again.next_step(), 1);
-        again.on_tick(&k.tick(), &tick(1, &[0, 1]), now).unwrap();
+        open(&mut again, 1, &[0, 1]);
         again.on_report(&k.detections(UavId(0)), &report(0, 1, 1.0));
         again.on_report(&k.detections(UavId(1)), &report(1, 1, 10.0));
         let s = again.score(now).unwrap().unwrap();
         assert!(s.record.resumed);
         assert!(s.record.uavs.iter().all(|u| u.delta.is_some()), "Δ right after the restart: {:?}", s.record.uavs);
         assert!(s.record.joined.is_empty(), "the members carried over from the log");
+    }
+
+    #[test]
+    fn a_false_report_sent_first_does_not_take_the_real_ones_place() {
+        let k = keys();
+        let mut l = two_members(&[]);
+        open(&mut l, 0, &[0, 1]);
+        // Before step 1's cameras: a report from elsewhere, then the real one.
+        let mut elsewhere = report_of(1, 1, 0.0);
+        elsewhere.pose = MonitorPose::new(60.0, 5.0, 0.0);
+        assert_eq!(l.report(UavId(1), elsewhere, &k.detections(UavId(1))), None);
+        assert_eq!(l.on_report(&k.detections(UavId(1)), &report(1, 1, 0.0)), None, "held");
+        let stored = l.on_cameras(&k.cameras(), &cameras(1, &[0, 1]));
+        assert_eq!(stored, vec![(UavId(1), 1)], "the real report, checked when the cameras came");
+        // After them: objects behind the camera are refused at once; the real UAV 0 report still goes in.
+        let mut behind = report_of(0, 1, 0.0);
+        behind.detections[0].point = Point3::new(-30.0, 0.0, 0.0);
+        assert_eq!(l.report(UavId(0), behind, &k.detections(UavId(0))), None);
+        assert_eq!(l.on_report(&k.detections(UavId(0)), &report(0, 1, 0.0)), Some((UavId(0), 1)));
+        let counts = &l.refusals_mut().counts;
+        assert_eq!(counts.get("detections:pose_mismatch"), Some(&1), "{counts:?}");
+        assert_eq!(counts.get("detections:outside_view"), Some(&1), "{counts:?}");
+        open(&mut l, 1, &[0, 1]);
+        let s = l.score(Instant::now()).unwrap().unwrap();
+        let honest = [report_of(0, 1, 0.0), report_of(1, 1, 0.0)];
+        let found: Vec<_> = s.record.uavs.iter().map(|u| (u.uav, u.pose, u.found.clone())).collect();
+        assert_eq!(found, honest.iter().map(|r| (r.uav, r.pose, r.detections.clone())).collect::<Vec<_>>());
+        // A third refused report flags UAV 1; held reports beyond the limit are refused.
+        for _ in 0..2 {
+            let mut far = report_of(1, 2, 0.0);
+            far.detections[0].point = Point3::new(500.0, 0.0, 0.0);
+            l.report(UavId(1), far, &k.detections(UavId(1)));
+        }
+        l.on_report(&k.detections(UavId(1)), &report(1, 2, 0.0));
+        assert_eq!(l.refusals_mut().counts.get("detections:unchecked_full"), Some(&1));
+        assert!(l.on_cameras(&k.cameras(), &cameras(2, &[0, 1])).is_empty(), "both held reports were false");
+        assert_eq!(l.flagged(), [(UavId(1), 3)].into());
+    }
+
+    #[test]
+    fn a_step_whose_tick_was_lost_is_scored_from_its_reports() {
+        let k = keys();
+        let mut l = two_members(&[]);
+        open(&mut l, 0, &[0, 1]);
+        l.on_report(&k.detections(UavId(0)), &report(0, 0, 0.0));
+        l.on_report(&k.detections(UavId(1)), &report(1, 0, 0.0));
+        assert_eq!(l.score(Instant::now()).unwrap().unwrap().record.step, 0);
+        // Step 1's cameras and reports come, its tick does not; step 2's tick does.
+        l.on_cameras(&k.cameras(), &cameras(1, &[0, 1]));
+        l.on_report(&k.detections(UavId(0)), &report(0, 1, 0.0));
+        l.on_report(&k.detections(UavId(1)), &report(1, 1, 0.0));
+        assert!(open(&mut l, 2, &[0, 1]).is_none());
+        let filled = l.take_filled();
+        assert_eq!(filled.iter().map(|s| (s.record.step, s.record.uavs.len())).collect::<Vec<_>>(), vec![(1, 2)]);
+        assert!(filled[0].record.missing.is_empty());
+        assert!(l.take_filled().is_empty(), "given out once");
+        assert!(l.deadline(Duration::ZERO).is_some(), "step 2 is open");
+        // A gap with no report at all (the process was not there) stays a gap.
+        let mut late = two_members(&[]);
+        open(&mut late, 7, &[0, 1]);
+        assert!(late.take_filled().is_empty());
     }
 }

@@ -53,8 +53,18 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     let identity = if cli.record { Identity::Recorder } else { Identity::Coordinator };
     runtime(1)?.block_on(async {
         let session = open_session(&file.common.zenoh, identity).await?;
-        let result = service::run(&session, config, convcao_process::net::shutdown_signal()).await;
+        let lost = Duration::from_millis(file.common.timeouts.router_lost_ms);
+        let result = tokio::select! {
+            r = service::run(&session, config, convcao_process::net::shutdown_signal()) => {
+                r.context("the coordinator stopped")
+            }
+            () = convcao_process::router_lost(&session, lost) => Err(anyhow::anyhow!(
+                "no link to the router {} for {} s ([timeouts] router_lost_ms): giving up",
+                file.common.zenoh.router,
+                lost.as_secs()
+            )),
+        };
         let _ = session.close().await;
-        result.context("the coordinator stopped")
+        result
     })
 }

@@ -143,6 +143,7 @@ mod tests {
             wait_ms: 0.0,
             compute_ms: 0.0,
             rejected: BTreeMap::new(),
+            flagged: Vec::new(),
             resumed: false,
             sim_restarted: false,
             timeline: None,

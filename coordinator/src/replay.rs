@@ -142,6 +142,7 @@ mod tests {
                     wait_ms: 0.0,
                     compute_ms: 0.0,
                     rejected: Default::default(),
+                    flagged: Vec::new(),
                     resumed: false,
                     sim_restarted: false,
                     timeline: None,

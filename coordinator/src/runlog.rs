@@ -110,6 +110,9 @@ pub struct StepRecord {
     pub compute_ms: f64,
     /// Refused messages since the run began, by reason.
     pub rejected: BTreeMap<String, u64>,
+    /// Members whose reports kept failing the checks against the sim (`convcao_score::claims`), so far.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub flagged: Vec<UavId>,
     /// Set on the first step after a coordinator (re)start that found an earlier log.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub resumed: bool,
@@ -190,6 +193,8 @@ pub enum RunLogError {
          [run] id = {logged:?} to continue it"
     )]
     OtherRun { path: PathBuf, logged: String, ours: String },
+    #[error("run log {path} is being written by another process (a second coordinator or recorder on one log)")]
+    Locked { path: PathBuf },
 }
 
 impl RunLog {
@@ -198,8 +203,19 @@ impl RunLog {
     /// only lacks its newline is kept and the newline written; any other bad line is an error.
     pub fn open(path: &Path) -> Result<(Self, Vec<StepRecord>), RunLogError> {
         let io = |e: std::io::Error| RunLogError::Io { path: path.to_path_buf(), reason: e.to_string() };
-        let parsed = if path.exists() { parse(path)? } else { Parsed::default() };
+        let existed = path.exists();
         let mut file = OpenOptions::new().create(true).append(true).open(path).map_err(io)?;
+        // One writer per log: the lock goes with the process (a SIGKILLed coordinator's is released).
+        // SAFETY: flock on a file descriptor this function owns; it only reads the descriptor.
+        if unsafe { libc::flock(std::os::fd::AsRawFd::as_raw_fd(&file), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+            return Err(RunLogError::Locked { path: path.to_path_buf() });
+        }
+        if !existed {
+            // The new file's name survives a power cut only once its directory is synced.
+            let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+            std::fs::File::open(dir).and_then(|d| d.sync_all()).map_err(io)?;
+        }
+        let parsed = if existed { parse(path)? } else { Parsed::default() };
         file.set_len(parsed.good_len).map_err(io)?;
         if parsed.needs_newline {
             file.write_all(b"\n").and_then(|()| file.sync_data()).map_err(io)?;
@@ -319,6 +335,7 @@ mod tests {
             wait_ms: 1.0,
             compute_ms: 0.1,
             rejected: BTreeMap::from([("detections:bad_magic".into(), 2)]),
+            flagged: vec![UavId(1)],
             resumed: false,
             sim_restarted: false,
             timeline: Some(ScoredTimes {
@@ -343,6 +360,10 @@ mod tests {
         let (mut log, old) = RunLog::open(&path).unwrap();
         assert_eq!(old, vec![record(0), record(1)]);
         log.append(&record(2)).unwrap();
+        // One writer at a time: a second opening is refused while the first holds the log.
+        assert!(matches!(RunLog::open(&path), Err(RunLogError::Locked { .. })));
+        assert_eq!(RunLog::read(&path).unwrap().len(), 3, "reading needs no lock");
+        drop(log);
         let (_, old) = RunLog::open(&path).unwrap();
         assert_eq!(old.iter().map(|r| r.step).collect::<Vec<_>>(), vec![0, 1, 2]);
         // Garbage in the middle is not silently skipped.

@@ -8,7 +8,7 @@ use crate::recorder::Recorder;
 use crate::runlog::{RunLog, RunLogError, RunLogSection, ScoredTimes, run_id_for};
 use convcao_process::{Inbox, forward_liveliness, forward_samples, wall_clock_us};
 use convcao_proto::keys::{Keys, Role, RunName};
-use convcao_proto::messages::{DetectionReport, PeerStatus};
+use convcao_proto::messages::{DetectionReport, PeerStatus, StepCameras};
 use convcao_proto::{Message, UavId, encode};
 use convcao_score::ContributionConfig;
 use std::collections::BTreeMap;
@@ -42,6 +42,7 @@ pub enum CoordinatorError {
 
 enum Event {
     Tick(String, Vec<u8>),
+    Cameras(String, Vec<u8>),
     Report(String, Vec<u8>),
     Alive(String, bool),
     Status(String, Vec<u8>),
@@ -68,8 +69,10 @@ pub async fn run(
     }
     let z = |e: anyhow::Error| CoordinatorError::Zenoh(format!("{e:#}"));
     // Room for a few steps of every member's reports.
-    let mut inbox = Inbox::<Event>::new(4096, 64 * DetectionReport::MAX_BYTES, DetectionReport::MAX_BYTES);
+    let largest = DetectionReport::MAX_BYTES.max(StepCameras::MAX_BYTES);
+    let mut inbox = Inbox::<Event>::new(4096, 64 * DetectionReport::MAX_BYTES, largest);
     let _ticks = forward_samples(session, keys.tick(), &inbox.sender(), Event::Tick).await.map_err(z)?;
+    let _cameras = forward_samples(session, keys.cameras(), &inbox.sender(), Event::Cameras).await.map_err(z)?;
     let _reports = forward_samples(session, keys.detections_all(), &inbox.sender(), Event::Report).await.map_err(z)?;
     let _alive =
         forward_liveliness(session, keys.alive_all(Role::Agent), &inbox.sender(), Event::Alive).await.map_err(z)?;
@@ -119,6 +122,12 @@ pub async fn run(
                 inbox.drain_drops(lockstep.refusals_mut());
                 match event {
                     Event::Tick(key, bytes) => lockstep.on_tick(&key, &bytes, Instant::now()),
+                    Event::Cameras(key, bytes) => {
+                        for at in lockstep.on_cameras(&key, &bytes) {
+                            arrivals.insert(at, wall_clock_us());
+                        }
+                        Ok(None)
+                    }
                     Event::Report(key, bytes) => {
                         if let Some(at) = lockstep.on_report(&key, &bytes) {
                             arrivals.insert(at, wall_clock_us());
@@ -138,6 +147,9 @@ pub async fn run(
         let mut out =
             Outputs { arrivals: &mut arrivals, log: &mut log, session, keys: &keys, recorder: recorder.as_mut() };
         out.finish(scored).await?;
+        for filled in lockstep.take_filled() {
+            out.finish(Ok(Some(filled))).await?;
+        }
         if lockstep.ready() {
             out.finish(lockstep.score(Instant::now())).await?;
         }

@@ -15,11 +15,23 @@ fn main() {
         contributions: uavs.iter().map(|&uav| Contribution { uav, pose, delta: Some(0.25), marginal: 1.5 }).collect(),
     };
     let command = PoseCommand { uav: UavId(1), step: 123, target: pose };
+    let cameras = |n: u32| StepCameras {
+        step: 123,
+        cameras: (0..n)
+            .map(|uav| UavCamera {
+                uav: UavId(uav),
+                pose: CameraPose { position: Point3::new(12.5, -40.25, 14.5), yaw: 1.2, pitch: -0.78, roll: 0.0 },
+                intrinsics: Intrinsics { width: 320, height: 240, fx: 160.0, fy: 160.0, cx: 160.0, cy: 120.0 },
+            })
+            .collect(),
+    };
     for (what, n) in [
         ("tick, 4 UAVs", encode(&tick).len()),
         ("detection report, 37 detections", encode(&report).len()),
         ("Δ of 4 UAVs", encode(&contributions).len()),
         ("pose command", encode(&command).len()),
+        ("cameras, 4 UAVs", encode(&cameras(4)).len()),
+        ("cameras, 64 UAVs", encode(&cameras(64)).len()),
     ] {
         println!("{what:34} {n:6} B");
     }

@@ -54,6 +54,15 @@ impl Unprojection {
     }
 }
 
+/// Where a world point appears in the image, pixel coordinates (u, v); `None` when it is not in front of the camera.
+pub fn project(pose: &CameraPose, k: &Intrinsics, p: &Point3) -> Option<(f64, f64)> {
+    let a = axes(pose);
+    let d = [p.x - pose.position.x, p.y - pose.position.y, p.z - pose.position.z];
+    let along = |axis: &[f64; 3]| axis[0] * d[0] + axis[1] * d[1] + axis[2] * d[2];
+    let (x, y, z) = (along(&a[0]), along(&a[1]), along(&a[2]));
+    (z > 1e-9 && z.is_finite()).then(|| (k.fx * x / z + k.cx, k.fy * y / z + k.cy))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -73,6 +82,17 @@ mod tests {
         assert!(unproject(&pose, &k, 300.0, 120.0, 20.0).y < 0.0);
         let a = axes(&pose);
         assert!((a[1][2] + std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-12, "down has a downward component");
+    }
+
+    #[test]
+    fn project_undoes_unproject() {
+        let pose = CameraPose { position: Point3::new(3.0, -7.0, 15.5), yaw: 2.3, pitch: -0.8, roll: 0.01 };
+        let k = Intrinsics { width: 320, height: 240, fx: 160.0, fy: 160.0, cx: 160.0, cy: 120.0 };
+        for (u, v, range) in [(0.5, 0.5, 10.0), (160.0, 120.0, 30.0), (319.5, 239.5, 80.0)] {
+            let (pu, pv) = project(&pose, &k, &unproject(&pose, &k, u, v, range)).unwrap();
+            assert!((pu - u).abs() < 1e-9 && (pv - v).abs() < 1e-9, "({u}, {v}) came back as ({pu}, {pv})");
+        }
+        assert_eq!(project(&pose, &k, &pose.position), None, "the camera's own centre is not in front of it");
     }
 
     #[test]

@@ -33,6 +33,7 @@ pub enum MessageKind {
     GroundTruth = 9,
     PeerFootprint = 10,
     PeerStatus = 11,
+    StepCameras = 12,
 }
 
 /// A type that travels on the wire.

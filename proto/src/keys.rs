@@ -5,6 +5,7 @@
 //! | --- | --- | --- |
 //! | `alive/<role>/<id>` | each process | liveliness token |
 //! | `sim/tick` | sim-server | [`Tick`](crate::messages::Tick) |
+//! | `sim/cameras` | sim-server, before the step's frames | [`StepCameras`](crate::messages::StepCameras) |
 //! | `sim/uav/<id>/frame` | sim-server | [`SensorFrame`](crate::messages::SensorFrame) |
 //! | `sim/uav/<id>/state` | sim-server | [`UavState`](crate::messages::UavState) |
 //! | `truth/step` | sim-server | [`GroundTruth`](crate::messages::GroundTruth), evaluation only |
@@ -84,6 +85,11 @@ impl Keys {
         Self { prefix: format!("{ROOT}/{run}") }
     }
 
+    /// The run's name.
+    pub fn run(&self) -> &str {
+        self.prefix.rsplit('/').next().unwrap_or_default()
+    }
+
     /// `convcao/<run>/**`: everything of the run.
     pub fn all(&self) -> String {
         format!("{}/**", self.prefix)
@@ -110,6 +116,10 @@ impl Keys {
 
     pub fn tick(&self) -> String {
         format!("{}/sim/tick", self.prefix)
+    }
+
+    pub fn cameras(&self) -> String {
+        format!("{}/sim/cameras", self.prefix)
     }
 
     pub fn frame(&self, uav: UavId) -> String {

@@ -16,7 +16,9 @@ use crate::truth;
 use crate::world::World;
 use convcao_process::Membership;
 use convcao_proto::keys::Keys;
-use convcao_proto::messages::{DespawnRequest, GroundTruth, PoseCommand, SensorFrame, SpawnRequest, Tick, UavState};
+use convcao_proto::messages::{
+    DespawnRequest, GroundTruth, PoseCommand, SensorFrame, SpawnRequest, StepCameras, Tick, UavCamera, UavState,
+};
 use convcao_proto::{Message, MonitorPose, OperationalArea, Refusals, UavId};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -317,6 +319,20 @@ impl Lockstep {
     /// Every object of interest at the current step, with the areas it lies in.
     pub fn truth(&self, objects: &[crate::traffic::Object]) -> GroundTruth {
         truth::in_areas(self.world.step, objects, &self.world.city.areas)
+    }
+
+    /// The cameras of the current step of the UAVs whose agents are alive: what their frames are taken with.
+    pub fn cameras(&self) -> StepCameras {
+        let cameras = self
+            .alive()
+            .into_iter()
+            .filter_map(|uav| {
+                let u = self.world.uavs.get(&uav)?;
+                let camera = self.world.camera_at(u.pose, u.altitude);
+                Some(UavCamera { uav, pose: camera.pose(), intrinsics: camera.k })
+            })
+            .collect();
+        StepCameras { step: self.world.step, cameras }
     }
 
     /// The tick of the current step for the `live` UAVs.

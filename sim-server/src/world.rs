@@ -119,6 +119,11 @@ impl World {
 
     /// The sensor frame a UAV's camera takes from `pose` at `altitude` at the current step, with the step's
     /// `objects`. It depends on nothing else (no UAV is drawn), which is what lets a viewer render it again.
+    /// The camera UAV `uav` takes its frame with at `pose`, `altitude`.
+    pub fn camera_at(&self, pose: MonitorPose, altitude: f64) -> Camera {
+        Camera::new(self.camera, Point3::new(pose.x, pose.y, altitude), pose.yaw)
+    }
+
     pub fn sensor_frame(
         &self,
         uav: UavId,
@@ -126,7 +131,7 @@ impl World {
         altitude: f64,
         objects: &[Object],
     ) -> convcao_proto::messages::SensorFrame {
-        let camera = Camera::new(self.camera, Point3::new(pose.x, pose.y, altitude), pose.yaw);
+        let camera = self.camera_at(pose, altitude);
         let frame = self.render(&camera, objects);
         convcao_proto::messages::SensorFrame {
             uav,

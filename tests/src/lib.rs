@@ -4,6 +4,7 @@
 //! The binaries are those cargo built beside the test executable.
 
 use convcao_coordinator::runlog::{RunLog, StepRecord};
+use convcao_launcher::certs::Issue;
 use convcao_launcher::observer::{Observer, StepSeen};
 use convcao_launcher::process::{Binaries, Processes};
 use convcao_process::security::Identity;
@@ -80,7 +81,8 @@ impl TestSwarm {
         let scheme = if file.zenoh.router.starts_with("tcp/") { "tcp" } else { "tls" };
         if scheme == "tls" && file.zenoh.certs.is_none() {
             let certs = dir.join("certs");
-            convcao_launcher::certs::issue(&certs, name, &Identity::of_run(TEST_AGENTS), &[]).expect("certificates");
+            let ids = Identity::of_run(TEST_AGENTS);
+            convcao_launcher::certs::issue(&certs, &Issue::for_run(name, &ids)).expect("certificates");
             file.zenoh.certs = Some(certs);
         }
         let keys = Keys::new(&RunName::new(name).unwrap());
@@ -154,7 +156,7 @@ impl TestSwarm {
     }
 
     pub fn records(&self) -> Vec<StepRecord> {
-        RunLog::open(&self.dir.join("run.jsonl")).expect("run log").1
+        RunLog::read(&self.dir.join("run.jsonl")).expect("run log")
     }
 
     /// One agent's log lines.

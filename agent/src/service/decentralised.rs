@@ -18,8 +18,9 @@ use crate::peers::{CoordinationSection, Peers};
 use convcao_process::net::publish;
 use convcao_process::{Inbox, InboxSender, forward_liveliness, forward_samples};
 use convcao_proto::keys::{Keys, Role};
-use convcao_proto::messages::{DetectionReport, PeerFootprint, PeerStatus, SensorFrame, Tick};
+use convcao_proto::messages::{DetectionReport, PeerFootprint, PeerStatus, SensorFrame, StepCameras, Tick};
 use convcao_proto::{Refusals, UavId, encode};
+use convcao_score::claims;
 use std::collections::VecDeque;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -80,6 +81,7 @@ impl Decentralised {
             .map_err(|e| anyhow::anyhow!("cannot answer queries on {own}: {e}"))?;
         let subscribers = vec![
             forward_samples(session, keys.tick(), inbox, Event::Tick).await?,
+            forward_samples(session, keys.cameras(), inbox, Event::Cameras).await?,
             forward_samples(session, keys.footprints_all(), inbox, Event::Footprint).await?,
             forward_samples(session, keys.statuses_all(), inbox, Event::Status).await?,
             forward_liveliness(session, keys.alive_all(Role::Agent), inbox, Event::Alive).await?,
@@ -110,6 +112,10 @@ impl Decentralised {
         let outcome = match event {
             Event::Tick(key, bytes) => match refusals.decode::<Tick>("tick", &key, &bytes) {
                 Some(t) => self.heard.on_tick(&t).map_err(|e| ("tick", key, e)),
+                None => Ok(()),
+            },
+            Event::Cameras(key, bytes) => match refusals.decode::<StepCameras>("cameras", &key, &bytes) {
+                Some(c) => self.heard.on_cameras(&c).map_err(|e| ("cameras", key, e)),
                 None => Ok(()),
             },
             Event::Footprint(key, bytes) => {
@@ -257,8 +263,16 @@ impl Decentralised {
                             refusals.refuse("report", sample.key_expr().as_str(), "wrong_key");
                             continue;
                         }
+                        // The first reply its camera can have made is the neighbour's report (a second session
+                        // with its certificate may answer too).
                         match refusals.decode::<DetectionReport>("report", &key, &bytes) {
-                            Some(r) if r.uav == uav && r.step == step && got.is_none() => got = Some(r),
+                            Some(r) if r.uav == uav && r.step == step && got.is_none() => {
+                                match claims::check_report(&r, self.heard.camera(step, uav)) {
+                                    Ok(()) => got = Some(r),
+                                    Err(why) => refusals.refuse("report", &key, why.reason()),
+                                }
+                            }
+                            Some(_) if got.is_some() => {}
                             Some(_) => refusals.refuse("report", &key, "uav_or_step_mismatch"),
                             None => {}
                         }

@@ -23,8 +23,9 @@ use tracing::{info, warn};
 enum Event {
     Frame(String, Vec<u8>),
     Contributions(String, Vec<u8>),
-    /// The decentralised mode's: the sim's tick, the agents' footprints and statuses, their liveliness.
+    /// The decentralised mode's: the sim's tick and cameras, the agents' footprints and statuses, their liveliness.
     Tick(String, Vec<u8>),
+    Cameras(String, Vec<u8>),
     Footprint(String, Vec<u8>),
     Status(String, Vec<u8>),
     Alive(String, bool),
@@ -35,9 +36,11 @@ impl Event {
     fn coordination_bytes(&self) -> u64 {
         match self {
             Event::Frame(..) | Event::Alive(..) => 0,
-            Event::Contributions(_, b) | Event::Tick(_, b) | Event::Footprint(_, b) | Event::Status(_, b) => {
-                b.len() as u64
-            }
+            Event::Contributions(_, b)
+            | Event::Tick(_, b)
+            | Event::Cameras(_, b)
+            | Event::Footprint(_, b)
+            | Event::Status(_, b) => b.len() as u64,
         }
     }
 }
@@ -87,7 +90,15 @@ pub fn run(uav: UavId, file: &AgentFile, log: Option<&Path>) -> anyhow::Result<(
         let decentralised = (file.coordination.mode == CoordinationMode::Decentralised)
             .then(|| decentralised::Decentralised::new(uav, file));
         let shell = Shell { node, keys, delta_timeout, log, decentralised, received: 0 };
-        let result = shell.fly(&session).await;
+        let lost = Duration::from_millis(file.common.timeouts.router_lost_ms);
+        let result = tokio::select! {
+            r = shell.fly(&session) => r,
+            () = convcao_process::router_lost(&session, lost) => Err(anyhow::anyhow!(
+                "no link to the router {} for {} s ([timeouts] router_lost_ms): giving up",
+                file.common.zenoh.router,
+                lost.as_secs()
+            )),
+        };
         let _ = session.close().await;
         result
     })

@@ -4,7 +4,8 @@
 //! - this module: the unique-object score J of one step (the paper's eq. 4, J̄ = Σ_j max_i c_ij);
 //! - [`counterfactual`]: Algorithm 1, every UAV's contribution Δ_i(k), computed incrementally, and
 //!   [`score_step`], one step as the run log keeps it;
-//! - [`local`]: Algorithm 1 for one UAV from its own and its neighbours' reports (the decentralised swarm).
+//! - [`local`]: Algorithm 1 for one UAV from its own and its neighbours' reports (the decentralised swarm);
+//! - [`claims`]: whether a member's report is one its camera can have made (both modes check every report).
 //!
 //! Detections of the same class from different UAVs closer than the matching radius (2.5 m by default) are
 //! the same object. For every pair of UAVs the detections are matched one-to-one, nearest first; matches are
@@ -14,6 +15,7 @@
 //! The result depends only on the multiset of (UAV id, detection) pairs: inputs are put in a canonical order
 //! first, and ties in distance are broken by that order, so the order of UAVs and detections never matters.
 
+pub mod claims;
 pub mod counterfactual;
 mod grid;
 pub mod local;

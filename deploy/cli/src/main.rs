@@ -169,6 +169,10 @@ struct RouterArgs {
     /// The run's TOML file
     #[arg(long)]
     config: PathBuf,
+    /// The directory of the router's certificate, overriding [zenoh] certs (a systemd unit passes its
+    /// credentials directory, %d)
+    #[arg(long)]
+    certs: Option<PathBuf>,
     /// Fail when no step comes for this long once the run has started, seconds
     #[arg(long, default_value_t = 120, value_parser = clap::value_parser!(u64).range(1..=86_400))]
     idle_s: u64,
@@ -189,9 +193,21 @@ struct CertsArgs {
     /// Address or DNS name the router listens on (repeatable), besides 127.0.0.1 and localhost
     #[arg(long)]
     router_host: Vec<String>,
-    /// The swarm's name, written into the CA's common name
+    /// The run's name, as its file's [run] name: bound into every certificate, so that the router of a run
+    /// refuses a member of another run issued by the same CA
     #[arg(long, default_value = "swarm")]
-    name: String,
+    run: String,
+    /// Days the certificates are valid (1 to 3650)
+    #[arg(long, default_value_t = convcao_launcher::certs::DEFAULT_VALID_DAYS)]
+    valid_days: u32,
+    /// Where to write the new CA's private key, to issue more later (mode 0600; not inside --out, which every
+    /// process reads). Without it the key is not kept. With --from-ca, the key of that CA to issue with
+    #[arg(long)]
+    ca_key: Option<PathBuf>,
+    /// Issue with this earlier CA (its ca.pem) and its --ca-key instead of a new one: more agents or another
+    /// run under the same trust
+    #[arg(long, requires = "ca_key")]
+    from_ca: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -216,7 +232,10 @@ fn main() -> ExitCode {
         }
         Command::BenchScale(args) => convcao_evaluation::scale::command(&args.plan()?),
         Command::Router(args) => {
-            let file = SwarmFile::load(&args.config)?;
+            let mut file = SwarmFile::load(&args.config)?;
+            if let Some(certs) = args.certs {
+                file.zenoh.certs = Some(certs);
+            }
             file.validate().context("invalid run file")?;
             convcao_process::require_secured(&file.zenoh, args.insecure)?;
             let idle = std::time::Duration::from_secs(args.idle_s);
@@ -246,8 +265,24 @@ fn main() -> ExitCode {
         }
         Command::Certs(args) => {
             let identities = convcao_process::security::Identity::of_run(args.agents);
-            convcao_launcher::certs::issue(&args.out, &args.name, &identities, &args.router_host)?;
-            println!("{} certificates and their CA in {}", identities.len(), args.out.display());
+            let issue = convcao_launcher::certs::Issue {
+                run: &args.run,
+                identities: &identities,
+                hosts: &args.router_host,
+                valid_days: args.valid_days,
+                ca: match (&args.from_ca, &args.ca_key) {
+                    (Some(pem), Some(key)) => convcao_launcher::certs::Ca::Existing { pem, key },
+                    _ => convcao_launcher::certs::Ca::New { key_out: args.ca_key.as_deref() },
+                },
+            };
+            convcao_launcher::certs::issue(&args.out, &issue)?;
+            println!(
+                "{} certificates for run {:?} and their CA in {}, valid {} days",
+                identities.len(),
+                args.run,
+                args.out.display(),
+                args.valid_days
+            );
             Ok(())
         }
         Command::EvalDetector(args) => convcao_evaluation::eval_detector::run(&args.options()),

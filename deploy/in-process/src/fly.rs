@@ -83,6 +83,8 @@ pub fn fly(file: &SwarmFile, policy: Policy, detector: &SharedDetector) -> anyho
         sim.apply_boundary();
         let live = sim.live();
         let objects = sim.world.traffic.objects();
+        // The sim-server's order: the step's cameras (what every report is checked against), then the tick.
+        coordinator.cameras(&sim.cameras());
         if coordinator.tick(&sim.tick(&live), Instant::now())?.is_some() {
             bail!("the coordinator scored a step before its reports (a bug of the in-process lockstep)");
         }

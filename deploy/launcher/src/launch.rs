@@ -86,7 +86,8 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
     if let (true, Some(dir)) = (issue_certs, &file.zenoh.certs) {
         // Certificates for the agents of the run; more agents need `swarm certs` for their ids.
         let identities = Identity::of_run(all_uavs);
-        crate::certs::issue(dir, &file.run.name, &identities, &[]).context("cannot make the run's certificates")?;
+        let issue = crate::certs::Issue::for_run(&file.run.name, &identities);
+        crate::certs::issue(dir, &issue).context("cannot make the run's certificates")?;
     }
     let config_path = out.join("swarm.toml");
     std::fs::write(&config_path, file.to_toml()).with_context(|| format!("cannot write {}", config_path.display()))?;
@@ -112,6 +113,7 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
             sink.push("--truth".into());
         }
         start(procs.start_viewer(&sink), "the viewer")?;
+        wait_for_viewer(&observer.session, &keys).await?;
     }
     start(procs.start_sim(), "the sim-server")?;
     if decentralised {
@@ -222,7 +224,7 @@ pub async fn launch(opts: LaunchOptions) -> anyhow::Result<Summary> {
     }
     let _ = observer.session.close().await;
     // Whatever ran is summarised and drawn, an interrupted or failed run included.
-    let (_, records) = RunLog::open(&out.join("run.jsonl"))?;
+    let records = RunLog::read(&out.join("run.jsonl"))?;
     if records.is_empty() {
         outcome.map_err(anyhow::Error::msg)?;
         bail!("the coordinator logged no step; see the logs in {}", out.join("logs").display());
@@ -316,14 +318,14 @@ pub fn rewrite_report(out: &Path) -> anyhow::Result<PathBuf> {
     let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
     let summary: Summary = serde_json::from_str(&text)
         .with_context(|| format!("{} is not a run summary (written by this version of swarm run?)", path.display()))?;
-    let (_, records) = RunLog::open(&out.join("run.jsonl"))?;
+    let records = RunLog::read(&out.join("run.jsonl"))?;
     write_report(out, &summary, &records)?;
     Ok(out.join("report.html"))
 }
 
 /// The last step in the run log, if any.
 fn last_logged_step(out: &Path) -> Option<u64> {
-    RunLog::open(&out.join("run.jsonl")).ok()?.1.last().map(|r| r.step)
+    RunLog::read(&out.join("run.jsonl")).ok()?.last().map(|r| r.step)
 }
 
 /// The last non-empty line of a process's log ("(empty log)" when there is none).
@@ -390,6 +392,28 @@ fn draw_pictures(
             .save_png(&out.join(format!("views/uav-{}.png", uav.0)))?;
     }
     Ok(())
+}
+
+/// Waits until the viewer has subscribed, so that it sees step 0 however long it takes to start (it loads the city
+/// first): a probe publisher on the key it subscribes to last (the statuses) matches once its subscriber exists.
+async fn wait_for_viewer(session: &zenoh::Session, keys: &Keys) -> anyhow::Result<()> {
+    const WAIT: std::time::Duration = std::time::Duration::from_secs(60);
+    let probe = session
+        .declare_publisher(keys.status(convcao_proto::UavId(0)))
+        .await
+        .map_err(|e| anyhow::anyhow!("cannot watch for the viewer: {e}"))?;
+    let since = std::time::Instant::now();
+    loop {
+        let matching =
+            probe.matching_status().await.map_err(|e| anyhow::anyhow!("cannot watch for the viewer: {e}"))?;
+        if matching.matching() {
+            return Ok(());
+        }
+        if since.elapsed() > WAIT {
+            bail!("the viewer did not subscribe within {} s (its log is in logs/)", WAIT.as_secs());
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    }
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 //! final pictures.
 
 use anyhow::Context;
-use convcao_agent::peers::Peers;
+use convcao_agent::peers::StatusSteps;
 use convcao_process::config::ZenohSection;
 use convcao_process::net::NetConfig;
 use convcao_process::security::{Identity, MAX_AGENT_IDS};
@@ -141,106 +141,5 @@ impl Observer {
     /// Each UAV's latest frame.
     pub fn last_frames(&self) -> BTreeMap<UavId, SensorFrame> {
         self.frames.lock().expect("frame store").clone()
-    }
-}
-
-/// The decentralised swarm's progress, as the launcher sees it without a coordinator: step k is done when every
-/// member the sim's tick named has published its status (or a status of a later step came: the rest are late),
-/// and its J is the one of the status that heard the most (every member's, when one heard them all).
-#[derive(Debug, Default)]
-pub struct StatusSteps {
-    members: BTreeMap<u64, Vec<UavId>>,
-    statuses: BTreeMap<u64, Vec<PeerStatus>>,
-    /// The last step given out.
-    done: Option<u64>,
-}
-
-/// Steps kept while waiting for their statuses.
-const STEPS_KEPT: usize = 8;
-
-impl StatusSteps {
-    pub fn on_tick(&mut self, tick: &Tick) -> Vec<StepContributions> {
-        if self.done.is_some_and(|d| tick.step <= d) {
-            // A restarted simulator counts from 0 again.
-            *self = Self::default();
-        }
-        self.members.insert(tick.step, tick.live.clone());
-        self.trim();
-        self.ready()
-    }
-
-    pub fn on_status(&mut self, status: PeerStatus) -> Vec<StepContributions> {
-        if self.done.is_some_and(|d| status.step <= d) {
-            return Vec::new();
-        }
-        let kept = self.statuses.entry(status.step).or_default();
-        if kept.iter().all(|s| s.uav != status.uav) {
-            kept.push(status);
-        }
-        self.trim();
-        self.ready()
-    }
-
-    fn trim(&mut self) {
-        while self.members.len() > STEPS_KEPT {
-            self.members.pop_first();
-        }
-        while self.statuses.len() > STEPS_KEPT {
-            self.statuses.pop_first();
-        }
-    }
-
-    fn ready(&mut self) -> Vec<StepContributions> {
-        let mut out = Vec::new();
-        let newest = self.statuses.last_key_value().map(|(&k, _)| k);
-        while let Some((&step, statuses)) = self.statuses.first_key_value() {
-            let complete =
-                self.members.get(&step).is_some_and(|m| m.iter().all(|u| statuses.iter().any(|s| s.uav == *u)));
-            if !complete && newest == Some(step) {
-                break;
-            }
-            let (_, statuses) = self.statuses.pop_first().expect("a first");
-            let best = statuses.iter().max_by_key(|s| (s.heard.len(), std::cmp::Reverse(s.uav))).expect("not empty");
-            out.push(Peers::contributions(best, &statuses));
-            self.members.retain(|&k, _| k > step);
-            self.done = Some(step);
-        }
-        out
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use convcao_proto::MonitorPose;
-
-    fn status(uav: u32, step: u64, heard: &[u32]) -> PeerStatus {
-        PeerStatus {
-            uav: UavId(uav),
-            step,
-            pose: MonitorPose::new(0.0, 0.0, 0.0),
-            marginal: 0.0,
-            own_score: 1.0,
-            delta: None,
-            heard_score: 5.0,
-            heard: heard.iter().map(|&u| UavId(u)).collect(),
-        }
-    }
-
-    #[test]
-    fn a_step_is_done_when_every_member_told_or_a_later_step_began() {
-        let mut steps = StatusSteps::default();
-        let tick = |step, live: &[u32]| Tick { step, sim_time_s: 0.0, live: live.iter().map(|&u| UavId(u)).collect() };
-        assert!(steps.on_status(status(0, 0, &[0, 1])).is_empty(), "no tick yet");
-        assert!(steps.on_tick(&tick(0, &[0, 1])).is_empty(), "UAV 1 has not told");
-        let done = steps.on_status(status(1, 0, &[0, 1]));
-        assert_eq!(done.len(), 1);
-        assert_eq!((done[0].step, done[0].score, done[0].contributions.len()), (0, 5.0, 2), "J of one that heard all");
-        // UAV 1 is silent at step 1: step 1 is given out when step 2's first status comes.
-        steps.on_tick(&tick(1, &[0, 1]));
-        assert!(steps.on_status(status(0, 1, &[0])).is_empty());
-        let late = steps.on_status(status(0, 2, &[0]));
-        assert_eq!(late.iter().map(|c| (c.step, c.score)).collect::<Vec<_>>(), vec![(1, 5.0)]);
-        assert!(steps.on_status(status(1, 1, &[0, 1])).is_empty(), "step 1 is done");
     }
 }

@@ -65,7 +65,8 @@ mod tests {
     fn the_zenohd_configuration_reads_back_with_its_list() {
         let dir = std::env::temp_dir().join(format!("convcao-zenohd-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        crate::certs::issue(&dir, "z", &convcao_process::security::Identity::of_run(2), &[]).unwrap();
+        let ids = convcao_process::security::Identity::of_run(2);
+        crate::certs::issue(&dir, &crate::certs::Issue::for_run("z", &ids)).unwrap();
         let mut file = SwarmFile::default();
         file.zenoh.certs = Some(dir.clone());
         let text = zenohd_config(&file).unwrap();

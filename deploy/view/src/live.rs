@@ -16,10 +16,11 @@ use crate::scene::{self, TIMELINE};
 use crate::sink::{self, SinkArgs};
 use crate::world::{ViewArgs, Views};
 use anyhow::Context;
+use convcao_agent::peers::StatusSteps;
 use convcao_process::net::NetConfig;
 use convcao_process::security::Identity;
 use convcao_proto::keys::{Keys, RunName};
-use convcao_proto::messages::{DetectionReport, StepContributions};
+use convcao_proto::messages::{DetectionReport, PeerStatus, StepContributions, Tick};
 use convcao_proto::{Refusals, UavId};
 use convcao_run_file::SwarmFile;
 use convcao_score::{Scene, UavDetections};
@@ -51,6 +52,9 @@ pub struct LiveArgs {
 enum Message {
     Contributions(Vec<u8>),
     Report(String, Vec<u8>),
+    /// The decentralised mode's, from which the step's Δ message is assembled ([`StatusSteps`]).
+    Tick(Vec<u8>),
+    Status(String, Vec<u8>),
 }
 
 /// Steps of reports kept while their Δ has not come.
@@ -102,11 +106,15 @@ pub fn live(args: &LiveArgs) -> anyhow::Result<()> {
         let _subscribers = [
             subscribe(&session, keys.contributions(), |_, b| Message::Contributions(b)).await?,
             subscribe(&session, keys.detections_all(), Message::Report).await?,
+            subscribe(&session, keys.tick(), |_, b| Message::Tick(b)).await?,
+            subscribe(&session, keys.statuses_all(), Message::Status).await?,
         ];
+        let mut assembled = StatusSteps::default();
         drop(tx);
         let stop = convcao_process::net::shutdown_signal();
         tokio::pin!(stop);
         let mut view = LiveView::default();
+        let mut done = false;
         let mut frames = Views::new(&file, &args.views)?;
         loop {
             let message = tokio::select! {
@@ -120,25 +128,42 @@ pub fn live(args: &LiveArgs) -> anyhow::Result<()> {
                     }
                 },
             };
-            match message {
+            let steps: Vec<StepContributions> = match message {
                 Message::Report(key, bytes) => {
                     if let Some(r) = view.refusals.decode::<DetectionReport>("detections", &key, &bytes) {
-                        view.on_report(r);
+                        view.on_report(&keys, &key, r);
                     }
+                    continue;
                 }
-                Message::Contributions(bytes) => {
-                    let Some(c) = view.refusals.decode::<StepContributions>("contributions", "contributions", &bytes)
-                    else {
+                Message::Contributions(bytes) => view
+                    .refusals
+                    .decode::<StepContributions>("contributions", "contributions", &bytes)
+                    .into_iter()
+                    .collect(),
+                Message::Tick(bytes) => match view.refusals.decode::<Tick>("tick", &keys.tick(), &bytes) {
+                    Some(t) => assembled.on_tick(&t),
+                    None => continue,
+                },
+                Message::Status(key, bytes) => match view.refusals.decode::<PeerStatus>("status", &key, &bytes) {
+                    Some(st) if keys.uav_of(&key).is_ok_and(|u| u == st.uav) => assembled.on_status(st),
+                    Some(_) => {
+                        view.refusals.refuse("status", &key, "uav_mismatch");
                         continue;
-                    };
-                    let reports = view.log_step(&rec, &file, &c)?;
-                    let last = c.step + 1 >= file.run.steps;
-                    frames.log(&rec, c.step, last, reports.values().map(|r| (r.uav, r.pose, r.altitude)))?;
-                    if c.step + 1 >= file.run.steps {
-                        info!(step = c.step, "the run's last step is logged");
-                        break;
                     }
+                    None => continue,
+                },
+            };
+            for c in steps {
+                let reports = view.log_step(&rec, &file, &c)?;
+                let last = c.step + 1 >= file.run.steps;
+                frames.log(&rec, c.step, last, reports.values().map(|r| (r.uav, r.pose, r.altitude)))?;
+                if last {
+                    info!(step = c.step, "the run's last step is logged");
+                    done = true;
                 }
+            }
+            if done {
+                break;
             }
         }
         let _ = session.close().await;
@@ -166,8 +191,19 @@ struct LiveView {
 }
 
 impl LiveView {
-    fn on_report(&mut self, r: DetectionReport) {
-        self.pending.entry(r.step).or_default().insert(r.uav, r);
+    /// A report that came on `key`: kept for its step's Δ, unless it names another UAV than its key or its step
+    /// already holds a report of every UAV a run may have.
+    fn on_report(&mut self, keys: &Keys, key: &str, r: DetectionReport) {
+        if !keys.uav_of(key).is_ok_and(|u| u == r.uav) {
+            self.refusals.refuse("detections", key, "uav_mismatch");
+            return;
+        }
+        let step = self.pending.entry(r.step).or_default();
+        if step.len() >= convcao_proto::messages::MAX_UAVS && !step.contains_key(&r.uav) {
+            self.refusals.refuse("detections", key, "too_many_uavs");
+            return;
+        }
+        step.insert(r.uav, r);
         while self.pending.len() > PENDING_STEPS {
             self.pending.pop_first();
         }

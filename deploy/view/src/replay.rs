@@ -31,7 +31,7 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
     let dir = &args.dir;
     let file = SwarmFile::load(&dir.join("swarm.toml")).context("the run directory's swarm.toml")?;
     file.validate().context("the run directory's swarm.toml")?;
-    let (_, records) = RunLog::open(&dir.join("run.jsonl"))?;
+    let records = RunLog::read(&dir.join("run.jsonl"))?;
     anyhow::ensure!(!records.is_empty(), "{} holds no step", dir.join("run.jsonl").display());
     let uavs = records.iter().flat_map(|r| r.members.iter()).map(|u| u.0 + 1).max().unwrap_or(file.run.uavs);
     let rec = sink::open(&records[0].run_id, uavs, &args.sink)?;

@@ -90,6 +90,9 @@ pub struct TimeoutSection {
     /// With no live agent the sim-server waits this long for one (saying so in its log), then fails the run:
     /// steps nobody flew are never counted as flown.
     pub empty_ms: u64,
+    /// An agent or coordinator without a link to its router this long gives up and exits with an error, rather
+    /// than retrying forever (and joining whatever answers on that address later).
+    pub router_lost_ms: u64,
 }
 
 impl Default for TimeoutSection {
@@ -101,6 +104,7 @@ impl Default for TimeoutSection {
             commands_ms: 4000,
             silent_steps: 3,
             empty_ms: 20_000,
+            router_lost_ms: 300_000,
         }
     }
 }
@@ -287,6 +291,12 @@ impl Common {
         }
         if !(100..=3_600_000).contains(&t.empty_ms) {
             return Err(field_error("timeouts.empty_ms", format!("{} is outside 100..=3600000", t.empty_ms)));
+        }
+        if !(1_000..=86_400_000).contains(&t.router_lost_ms) {
+            return Err(field_error(
+                "timeouts.router_lost_ms",
+                format!("{} is outside 1000..=86400000", t.router_lost_ms),
+            ));
         }
         if !(t.detections_ms < t.delta_ms && t.delta_ms < t.commands_ms) {
             return Err(field_error(

@@ -9,10 +9,12 @@
 //!   file ([`RunFile`]); [`NetArgs`]: explicit Zenoh endpoints for the stand-alone tools;
 //! - [`runtime`], [`open_session`]: the async runtime and the Zenoh session of a run's process;
 //! - [`inbox`]: bounded inboxes between Zenoh's callbacks and a process's loop, with counted drops;
+//! - [`limits`]: the size of each message kind, enforced by the routers and by every process's Zenoh;
 //! - [`membership`]: the live agents, from their liveliness tokens.
 
 pub mod config;
 pub mod inbox;
+pub mod limits;
 pub mod membership;
 pub mod net;
 pub mod security;
@@ -93,6 +95,10 @@ pub struct RunFileArgs {
     /// Router endpoint, overriding [zenoh] router (e.g. tls/10.0.0.5:7447 to span hosts)
     #[arg(long)]
     pub router: Option<String>,
+    /// The directory of this process's certificate, overriding [zenoh] certs (a systemd unit passes its
+    /// credentials directory, %d, loaded with LoadCredential=)
+    #[arg(long)]
+    pub certs: Option<PathBuf>,
     /// Allow a plain tcp/ router: no TLS and no access control, so anything that reaches the router can act
     /// as this process or any other. For debugging only; without it a tcp/ router is refused
     #[arg(long)]
@@ -108,6 +114,9 @@ impl RunFileArgs {
         };
         if let Some(router) = &self.router {
             file.common_mut().zenoh.router = router.clone();
+        }
+        if let Some(certs) = &self.certs {
+            file.common_mut().zenoh.certs = Some(certs.clone());
         }
         let source = self.config.as_ref().map_or("the defaults".to_string(), |p| p.display().to_string());
         file.validate().with_context(|| format!("invalid run file ({source})"))?;
@@ -141,6 +150,22 @@ pub async fn open_session(
     NetConfig::client_of(zenoh, identity).open().await.with_context(|| {
         format!("cannot open a Zenoh session to the router {} as {}", zenoh.router, identity.common_name())
     })
+}
+
+/// Resolves once `session` has been without a router for `after` straight (`[timeouts] router_lost_ms`): a
+/// member cut off from its run gives up instead of retrying forever.
+pub async fn router_lost(session: &zenoh::Session, after: std::time::Duration) {
+    let mut since: Option<std::time::Instant> = None;
+    loop {
+        let linked = session.info().routers_zid().await.next().is_some();
+        match since {
+            _ if linked => since = None,
+            None => since = Some(std::time::Instant::now()),
+            Some(t) if t.elapsed() >= after => return,
+            Some(_) => {}
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(250)).await;
+    }
 }
 
 /// Zenoh endpoints for a process outside a run's file (the stand-alone `sim-server serve`).
@@ -180,6 +205,7 @@ impl NetArgs {
             zenoh_config: self.zenoh_config.clone(),
             tls: self.certs.as_ref().map(|dir| crate::security::CertFiles::in_dir(dir, identity)),
             acl: None,
+            size_limits: None,
             shared_memory_mb: self.shared_memory_mb,
         };
         config.validate()?;
@@ -205,13 +231,15 @@ pub async fn forward_samples<T: Send + 'static>(
                 tx.push_oversize();
                 return;
             }
-            tx.push(make(sample.key_expr().as_str().to_owned(), payload.to_bytes().into_owned()), len);
+            let key = sample.key_expr().as_str();
+            tx.push(key, make(key.to_owned(), payload.to_bytes().into_owned()), len);
         })
         .await
         .map_err(|e| anyhow::anyhow!("cannot subscribe to {key}: {e}"))
 }
 
-/// Follows the liveliness tokens under `key` (those already there first) as `make(key, appeared)`.
+/// Follows the liveliness tokens under `key` (those already there first) as `make(key, appeared)`: kept apart
+/// from the data and never dropped (see [`inbox`]).
 pub async fn forward_liveliness<T: Send + 'static>(
     session: &zenoh::Session,
     key: String,
@@ -225,7 +253,7 @@ pub async fn forward_liveliness<T: Send + 'static>(
         .history(true)
         .callback(move |sample| {
             let up = sample.kind() == zenoh::sample::SampleKind::Put;
-            tx.push(make(sample.key_expr().as_str().to_owned(), up), 0);
+            tx.push_liveliness(sample.key_expr().as_str(), up, make);
         })
         .await
         .map_err(|e| anyhow::anyhow!("cannot follow the liveliness of {key}: {e}"))

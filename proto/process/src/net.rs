@@ -49,6 +49,8 @@ pub struct NetConfig {
     pub tls: Option<CertFiles>,
     /// The router's access-control list (`access_control` of a Zenoh configuration), see [`crate::security`].
     pub acl: Option<serde_json::Value>,
+    /// The router's size limits per key (`low_pass_filter`), see [`crate::limits`].
+    pub size_limits: Option<serde_json::Value>,
     /// MiB of this process's pool for Zenoh's shared memory; 0 turns shared memory off.
     ///
     /// Where two ends of a link share a host, Zenoh copies a message above 3 kB (a frame) once into the sender's
@@ -76,6 +78,7 @@ impl Default for NetConfig {
             zenoh_config: None,
             tls: None,
             acl: None,
+            size_limits: None,
             shared_memory_mb: 0,
         }
     }
@@ -131,6 +134,7 @@ impl NetConfig {
             zenoh_config: z.config.clone(),
             tls: z.certs.as_ref().map(|dir| CertFiles::in_dir(dir, identity)),
             acl: None,
+            size_limits: None,
             shared_memory_mb: z.shared_memory_mb,
         }
     }
@@ -150,6 +154,7 @@ impl NetConfig {
             listen: vec![z.router.clone()],
             connect: z.mesh.clone(),
             acl,
+            size_limits: Some(crate::limits::low_pass_filter(keys)),
             ..Self::client_of(z, identity)
         }
     }
@@ -182,6 +187,9 @@ impl NetConfig {
         config.insert_json5("connect/endpoints", &json(&self.connect)).map_err(z)?;
         config.insert_json5("transport/link/tx/lease", &self.lease_ms.to_string()).map_err(z)?;
         config.insert_json5("transport/link/tx/keep_alive", "4").map_err(z)?;
+        // Nothing larger than the largest message kind is reassembled (Zenoh's default is 1 GiB).
+        let largest = crate::limits::max_message_bytes().to_string();
+        config.insert_json5("transport/link/rx/max_message_size", &largest).map_err(z)?;
         // A blocking message (every lockstep message is one) waits this long for room in a link's queue before
         // the link is closed; Zenoh's default is 5 s. While the link to a cut-off host is full, that wait holds up
         // the router's forwarding of everyone's traffic: a lease's worth bounds it by what the lease tolerates.
@@ -209,6 +217,8 @@ impl NetConfig {
                 "connect_certificate": path(&tls.cert),
                 "connect_private_key": path(&tls.key),
                 "enable_mtls": true,
+                // The router's certificate must name the host the client dialled: only the router's do.
+                "verify_name_on_connect": true,
             });
             if self.mode == Mode::Router {
                 section["listen_certificate"] = path(&tls.cert).into();
@@ -218,6 +228,9 @@ impl NetConfig {
         }
         if let Some(acl) = &self.acl {
             config.insert_json5("access_control", &acl.to_string()).map_err(z)?;
+        }
+        if let Some(limits) = &self.size_limits {
+            config.insert_json5("low_pass_filter", &limits.to_string()).map_err(z)?;
         }
         Ok(config)
     }

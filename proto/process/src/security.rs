@@ -3,15 +3,18 @@
 //!
 //! Every link is mutual TLS: the router and each process present a certificate issued by the swarm's own CA
 //! (`swarm certs`), and the router maps the certificate's common name to what that process may publish, receive
-//! and declare. Everything else is denied:
+//! and declare. The common name is the identity bound to its run, `<identity>@<run>` ([`Identity::subject`]):
+//! a member of another run issued by the same CA matches no subject, and is denied everything. Only the
+//! router's certificates (`launcher`, `router`) may serve TLS and name hosts; a client checks the name of the
+//! router it reached, so a member's certificate cannot stand in for the router's. Everything else is denied:
 //!
 //! | identity | publishes | receives | liveliness |
 //! | --- | --- | --- | --- |
 //! | `sim` | `sim/**`, `truth/**` | `uav/*/command`, `uav/*/spawn`, `uav/*/despawn` | declares `alive/sim/0`; follows `alive/agent/*` |
-//! | `coordinator` | `coordinator/**` | `sim/tick`, `uav/*/detections` | declares `alive/coordinator/0`; follows `alive/agent/*` |
-//! | `agent-N` | `uav/N/**` | `sim/uav/N/**`, `coordinator/contributions`, `sim/tick`, `uav/*/footprint`, `uav/*/status` | declares `alive/agent/N` only; follows `alive/agent/*` |
-//! | `recorder` | nothing | `sim/tick`, `uav/*/detections`, `uav/*/status` | follows `alive/agent/*` |
-//! | `viewer` | nothing | `coordinator/contributions`, `uav/*/detections` | follows `alive/agent/*` |
+//! | `coordinator` | `coordinator/**` | `sim/tick`, `sim/cameras`, `uav/*/detections` | declares `alive/coordinator/0`; follows `alive/agent/*` |
+//! | `agent-N` | `uav/N/**` | `sim/uav/N/**`, `coordinator/contributions`, `sim/tick`, `sim/cameras`, `uav/*/footprint`, `uav/*/status` | declares `alive/agent/N` only; follows `alive/agent/*` |
+//! | `recorder` | nothing | `sim/tick`, `sim/cameras`, `uav/*/detections`, `uav/*/status` | follows `alive/agent/*` |
+//! | `viewer` | nothing | `coordinator/contributions`, `uav/*/detections`, `sim/tick`, `uav/*/status` | follows `alive/agent/*` |
 //! | `launcher` | nothing | `coordinator/contributions`, `sim/uav/*/frame`, `sim/tick`, `uav/*/status` | follows `alive/**` |
 //! | `router` | the run's key space, both ways (another host's router: what its clients were let send) | | |
 //!
@@ -56,6 +59,16 @@ impl Identity {
             Identity::Recorder => "recorder".into(),
             Identity::Router => "router".into(),
         }
+    }
+
+    /// The common name of its certificate in run `run`: the identity bound to the run, e.g. `agent-3@survey`.
+    pub fn subject(self, run: &str) -> String {
+        format!("{}@{run}", self.common_name())
+    }
+
+    /// Whether its certificate is a router's: a server certificate that names the router's hosts.
+    pub fn is_router(self) -> bool {
+        matches!(self, Identity::Launcher | Identity::Router)
     }
 
     /// The identities of a run with agents `0..agents`: the launcher, the sim, the coordinator, a viewer, the
@@ -174,19 +187,20 @@ fn grant(keys: &Keys, identity: Identity) -> Grant {
         },
         Identity::Coordinator => Grant {
             writes: vec![under("coordinator/**")],
-            reads: vec![keys.tick(), keys.detections_all()],
+            reads: vec![keys.tick(), keys.cameras(), keys.detections_all()],
             token: Some(keys.alive(Role::Coordinator, 0)),
             watches: vec![keys.alive_all(Role::Agent)],
             ..Grant::default()
         },
-        // The decentralised mode adds the step's member set (the tick), everyone's footprints and statuses, and
-        // the neighbours' reports, asked for one by one.
+        // The decentralised mode adds the step's member set (the tick) and cameras, everyone's footprints and
+        // statuses, and the neighbours' reports, asked for one by one.
         Identity::Agent(id) => Grant {
             writes: vec![under(&format!("uav/{}/**", UavId(id)))],
             reads: vec![
                 under(&format!("sim/uav/{}/**", UavId(id))),
                 keys.contributions(),
                 keys.tick(),
+                keys.cameras(),
                 keys.footprints_all(),
                 keys.statuses_all(),
             ],
@@ -199,12 +213,12 @@ fn grant(keys: &Keys, identity: Identity) -> Grant {
         },
         // Read-only: the swarm's scores and reports (it renders the views itself from the run's seed).
         Identity::Viewer => Grant {
-            reads: vec![keys.contributions(), keys.detections_all()],
+            reads: vec![keys.contributions(), keys.detections_all(), keys.tick(), keys.statuses_all()],
             watches: vec![keys.alive_all(Role::Agent)],
             ..Grant::default()
         },
         Identity::Recorder => Grant {
-            reads: vec![keys.tick(), keys.detections_all(), keys.statuses_all()],
+            reads: vec![keys.tick(), keys.cameras(), keys.detections_all(), keys.statuses_all()],
             watches: vec![keys.alive_all(Role::Agent)],
             ..Grant::default()
         },
@@ -223,6 +237,7 @@ pub fn access_control(keys: &Keys, max_agents: u32) -> Value {
     let (mut rules, mut subjects, mut policies) = (Vec::new(), Vec::new(), Vec::new());
     for identity in FIXED.into_iter().chain((0..max_agents).map(Identity::Agent)) {
         let name = identity.common_name();
+        let subject = identity.subject(keys.run());
         let granted = match identity {
             Identity::Router => {
                 vec![rule("router-all", &EVERY_MESSAGE, &["ingress", "egress"], vec![keys.all()])]
@@ -231,7 +246,7 @@ pub fn access_control(keys: &Keys, max_agents: u32) -> Value {
         };
         let ids: Vec<Value> = granted.iter().map(|r| r["id"].clone()).collect();
         rules.extend(granted);
-        subjects.push(json!({ "id": name, "cert_common_names": [name] }));
+        subjects.push(json!({ "id": name, "cert_common_names": [subject] }));
         policies.push(json!({ "id": name, "rules": ids, "subjects": [name] }));
     }
     json!({ "enabled": true, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies })
@@ -269,8 +284,8 @@ mod tests {
         assert!(allowed(&acl, "viewer", "put", "ingress").is_empty(), "a viewer writes nothing");
         assert_eq!(
             allowed(&acl, "viewer", "declare_subscriber", "ingress"),
-            vec![keys.contributions(), keys.detections_all()],
-            "a viewer reads the scores and the reports, no frame"
+            vec![keys.contributions(), keys.detections_all(), keys.tick(), keys.statuses_all()],
+            "a viewer reads the scores (or the statuses) and the reports, no frame"
         );
         // The keys the processes actually use fall where their writers may write.
         let agent_puts = allowed(&acl, "agent-2", "put", "ingress");
@@ -287,6 +302,11 @@ mod tests {
             ["launcher", "sim", "coordinator", "viewer", "recorder", "router", "agent-0", "agent-1", "agent-2"]
         );
         assert_eq!(allowed(&acl, "router", "put", "ingress"), vec![keys.all()], "a mesh router forwards the run");
+        // Each subject is its certificate's name bound to the run.
+        let names: Vec<&str> =
+            acl["subjects"].as_array().unwrap().iter().map(|s| s["cert_common_names"][0].as_str().unwrap()).collect();
+        assert_eq!(names[6], "agent-0@r");
+        assert!(names.iter().all(|n| n.ends_with("@r")), "{names:?}");
         // Queries: each agent answers on its own report only, and may ask every agent's.
         assert_eq!(allowed(&acl, "agent-1", "declare_queryable", "ingress"), vec![keys.detections(UavId(1))]);
         assert_eq!(allowed(&acl, "agent-1", "query", "ingress"), vec![keys.detections_all()]);

@@ -134,3 +134,47 @@ impl Message for Tick {
     const KIND: MessageKind = MessageKind::Tick;
     const MAX_BYTES: usize = 64 + 8 * MAX_UAVS;
 }
+
+/// The camera of one UAV for one step: the pose and intrinsics its frame is taken with.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct UavCamera {
+    pub uav: UavId,
+    pub pose: CameraPose,
+    pub intrinsics: Intrinsics,
+}
+
+/// Where every UAV's camera is at `step`, published before any frame of the step: what a member's claims are
+/// checked against (its report's pose, and that its detections lie in its camera's view).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepCameras {
+    pub step: u64,
+    pub cameras: Vec<UavCamera>,
+}
+
+impl Validate for StepCameras {
+    fn validate(&self) -> Result<(), ValidationError> {
+        at_most("cameras", self.cameras.len(), MAX_UAVS)?;
+        for c in &self.cameras {
+            world_point("cameras.pose.position", &c.pose.position)?;
+            for v in [c.pose.yaw, c.pose.pitch, c.pose.roll] {
+                finite("cameras.pose", v)?;
+            }
+            let k = &c.intrinsics;
+            if k.width == 0 || k.height == 0 || k.width > MAX_IMAGE_SIDE || k.height > MAX_IMAGE_SIDE {
+                return Err(ValidationError::new("cameras.intrinsics", "image size out of range"));
+            }
+            for v in [k.fx, k.fy] {
+                in_range("cameras.intrinsics.f", v, 1e-3, 1e6)?;
+            }
+            for v in [k.cx, k.cy] {
+                in_range("cameras.intrinsics.c", v, -1e6, 1e6)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Message for StepCameras {
+    const KIND: MessageKind = MessageKind::StepCameras;
+    const MAX_BYTES: usize = 64 + 100 * MAX_UAVS;
+}

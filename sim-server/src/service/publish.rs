@@ -1,4 +1,4 @@
-//! Publishing one step: every UAV's state, the live UAVs' frames, the ground truth, then the tick.
+//! Publishing one step: the cameras, every UAV's state, the live UAVs' frames, the ground truth, then the tick.
 
 use super::timeline::{FrameTimes, StepTimes};
 use crate::frames::render_frames;
@@ -8,7 +8,7 @@ use convcao_process::wall_clock_us;
 use convcao_proto::keys::Keys;
 use convcao_proto::{UavId, encode};
 
-/// Every UAV's state, the frames of the UAVs whose agents are alive (rendered on `render_threads` threads, each
+/// The step's cameras (first, so that a report is never checked before them), every UAV's state, the frames of the UAVs whose agents are alive (rendered on `render_threads` threads, each
 /// published as soon as it is ready, so the first agents detect while the others' frames render), the ground
 /// truth, then the tick for the `live` UAVs of the lockstep. Returns the step's timeline so far (its frames and
 /// what was published).
@@ -23,6 +23,7 @@ pub(super) async fn publish_step(
     let z = |e: zenoh::Error| anyhow::anyhow!("cannot publish: {e}");
     let started_us = wall_clock_us();
     let objects = sim.world.traffic.objects();
+    publish(session, keys.cameras(), encode(&sim.cameras())).await.map_err(z)?;
     let mut state_bytes = 0;
     for &id in sim.world.uavs.keys() {
         if let Some(state) = sim.state_of(id) {

@@ -9,6 +9,7 @@ mod coordinator_restart;
 mod decentralised;
 mod decentralised_swarm;
 mod experiment;
+mod flood;
 mod kill_agent;
 mod scale;
 mod security;

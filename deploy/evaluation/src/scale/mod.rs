@@ -186,7 +186,7 @@ pub fn bench(plan: &ScalePlan) -> anyhow::Result<Vec<ScaleRow>> {
         row.heard_per_uav = heard_per_uav(&dir.join("run.jsonl"))?;
         row.timed_out_steps = read("sim-summary.json")?["timed_out_steps"].as_u64().unwrap_or(0);
         if let Some((more, _)) = grow {
-            let (_, records) = convcao_coordinator::runlog::RunLog::open(&dir.join("run.jsonl"))?;
+            let records = convcao_coordinator::runlog::RunLog::read(&dir.join("run.jsonl"))?;
             let all = (n + more) as usize;
             row.added = Some((more, records.iter().find(|r| r.members.len() >= all).map(|r| r.step)));
         }
@@ -241,7 +241,7 @@ fn received_per_agent_step(agents: &std::path::Path) -> f64 {
 
 /// The mean length of the run log's `heard` lists past the warm-up (`None`: the central mode has none).
 fn heard_per_uav(log: &std::path::Path) -> anyhow::Result<Option<f64>> {
-    let (_, records) = convcao_coordinator::runlog::RunLog::open(log)?;
+    let records = convcao_coordinator::runlog::RunLog::read(log)?;
     let lens: Vec<usize> = records
         .iter()
         .filter(|r| r.step >= convcao_launcher::outputs::phases::WARM_UP_STEPS)

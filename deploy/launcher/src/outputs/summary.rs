@@ -43,6 +43,9 @@ pub struct Summary {
     pub membership_changes: Vec<u64>,
     /// Refused messages at the coordinator by reason, and at the agents summed.
     pub rejected_by_coordinator: BTreeMap<String, u64>,
+    /// Members whose reports kept failing the checks against the sim (the run log's last `flagged`).
+    #[serde(default)]
+    pub flagged: Vec<convcao_proto::UavId>,
     pub rejected_by_agents: BTreeMap<String, u64>,
 }
 
@@ -171,6 +174,7 @@ pub fn summarise(
             .map(|r| r.step)
             .collect(),
         rejected_by_coordinator: records.last().map(|r| r.rejected.clone()).unwrap_or_default(),
+        flagged: records.last().map(|r| r.flagged.clone()).unwrap_or_default(),
         rejected_by_agents,
     }
 }

@@ -372,3 +372,33 @@ async fn a_member_of_another_run_is_refused_by_this_runs_router() {
     assert!(heard.contains(&b"ours__".to_vec()), "the control's put did not come through");
     std::fs::remove_dir_all(&base).ok();
 }
+
+/// With agent 1's certificate, a second session (agent 1 itself not running) asks for UAV 1 in UAV 0's altitude
+/// slot, on top of it: the sim-server refuses it, and UAV 1 never joins the run. (A start within 4 m of another UAV
+/// is refused the same way: `sim-server/src/lockstep.rs`'s unit test, where the UAVs stand still.)
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_spawn_on_top_of_another_uav_is_refused() {
+    // Two UAVs expected (agents 0 and 2), so that step 0 does not wait for agent 1.
+    let mut swarm = TestSwarm::new("spawn-on-top", |f| {
+        f.run.uavs = 2;
+        f.run.steps = 12;
+    })
+    .await;
+    swarm.procs.start_sim().unwrap();
+    swarm.procs.start_coordinator().unwrap();
+    swarm.procs.start_agent(0).unwrap();
+    swarm.procs.start_agent(2).unwrap();
+    let session = NetConfig::client_of(&swarm.file.zenoh, Identity::Agent(1)).open().await.unwrap();
+    swarm.wait_for(Duration::from_secs(120), |s| s.step >= 3).await;
+    let one = UavId(1);
+    let token = session.liveliness().declare_token(swarm.keys.alive(Role::Agent, 1)).await.unwrap();
+    let in_slot_0 = SpawnRequest { uav: one, slot: Some(0), start: None };
+    publish(&session, swarm.keys.spawn(one), encode(&in_slot_0)).await.unwrap();
+    swarm.wait_for(Duration::from_secs(30), |s| s.step >= 6).await;
+    drop(token);
+    swarm.finish(Duration::from_secs(60));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(swarm.dir.join("sim-summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["rejected"]["spawn:slot_taken"].as_u64(), Some(1), "{}", summary["rejected"]);
+    assert!(swarm.records().iter().all(|r| !r.members.contains(&one)), "UAV 1 joined the run");
+}

@@ -52,8 +52,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     };
     let identity = if cli.record { Identity::Recorder } else { Identity::Coordinator };
     runtime(1)?.block_on(async {
-        let session = open_session(&file.common.zenoh, identity).await?;
         let lost = Duration::from_millis(file.common.timeouts.router_lost_ms);
+        let session = open_session(&file.common.zenoh, identity, lost).await?;
         let result = tokio::select! {
             r = service::run(&session, config, convcao_process::net::shutdown_signal()) => {
                 r.context("the coordinator stopped")

@@ -86,11 +86,12 @@ pub fn run(uav: UavId, file: &AgentFile, log: Option<&Path>) -> anyhow::Result<(
     let keys = Keys::new(&RunName::new(&file.common.run.name)?);
     let delta_timeout = Duration::from_millis(file.common.timeouts.delta_ms);
     runtime(1)?.block_on(async {
-        let session = open_session(&file.common.zenoh, convcao_process::security::Identity::Agent(uav.0)).await?;
+        let lost = Duration::from_millis(file.common.timeouts.router_lost_ms);
+        let identity = convcao_process::security::Identity::Agent(uav.0);
+        let session = open_session(&file.common.zenoh, identity, lost).await?;
         let decentralised = (file.coordination.mode == CoordinationMode::Decentralised)
             .then(|| decentralised::Decentralised::new(uav, file));
         let shell = Shell { node, keys, delta_timeout, log, decentralised, received: 0 };
-        let lost = Duration::from_millis(file.common.timeouts.router_lost_ms);
         let result = tokio::select! {
             r = shell.fly(&session) => r,
             () = convcao_process::router_lost(&session, lost) => Err(anyhow::anyhow!(

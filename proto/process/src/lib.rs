@@ -142,14 +142,33 @@ pub fn require_secured(zenoh: &config::ZenohSection, insecure: bool) -> anyhow::
     Ok(())
 }
 
-/// Opens the Zenoh session of a run's process: a client of the run's router.
+/// Opens the Zenoh session of a run's process: a client of the run's router. A client's session opens only once
+/// it reached the router, and Zenoh's open holds its thread meanwhile: without a router for `give_up`
+/// (`[timeouts] router_lost_ms`), a watchdog thread ends the process with an error.
 pub async fn open_session(
     zenoh: &config::ZenohSection,
     identity: crate::security::Identity,
+    give_up: std::time::Duration,
 ) -> anyhow::Result<zenoh::Session> {
-    NetConfig::client_of(zenoh, identity).open().await.with_context(|| {
+    let opened = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let watched = opened.clone();
+    let router = zenoh.router.clone();
+    std::thread::spawn(move || {
+        std::thread::sleep(give_up);
+        if !watched.load(std::sync::atomic::Ordering::Acquire) {
+            tracing::error!(%router, "no link to the router: giving up");
+            eprintln!(
+                "no link to the router {router} for {} s ([timeouts] router_lost_ms): giving up",
+                give_up.as_secs()
+            );
+            std::process::exit(1);
+        }
+    });
+    let session = NetConfig::client_of(zenoh, identity).open().await.with_context(|| {
         format!("cannot open a Zenoh session to the router {} as {}", zenoh.router, identity.common_name())
-    })
+    });
+    opened.store(true, std::sync::atomic::Ordering::Release);
+    session
 }
 
 /// Resolves once `session` has been without a router for `after` straight (`[timeouts] router_lost_ms`): a

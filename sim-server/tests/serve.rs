@@ -42,7 +42,8 @@ async fn next<M: convcao_proto::Message>(subscriber: &Samples, what: &str) -> M 
 async fn serves_a_uav_in_lockstep_and_refuses_bad_commands() {
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
     let child = Command::new(env!("CARGO_BIN_EXE_sim-server"))
-        .args(["serve", "--run", "serve-test", "--seed", "1", "--listen", &endpoint, "--width", "64", "--height", "48"])
+        .args(["serve", "--insecure", "--run", "serve-test", "--seed", "1", "--listen", &endpoint])
+        .args(["--width", "64", "--height", "48"])
         .args(["--expect-uavs", "1", "--step-timeout-ms", "10000"])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -150,4 +151,16 @@ async fn serves_a_uav_in_lockstep_and_refuses_bad_commands() {
     }
     assert_eq!(summary["timed_out_steps"], 0);
     let _ = session.close().await;
+}
+
+#[test]
+fn a_plain_tcp_endpoint_is_refused_without_insecure() {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let out = Command::new(env!("CARGO_BIN_EXE_sim-server"))
+        .args(["serve", "--run", "serve-test", "--listen", &endpoint])
+        .output()
+        .expect("sim-server runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("is not secured") && stderr.contains("--insecure"), "{stderr}");
 }

@@ -211,11 +211,24 @@ pub struct NetArgs {
     /// MiB of the shared-memory pool for large messages to processes on this host (0: off)
     #[arg(long, default_value_t = crate::net::SHARED_MEMORY_MB)]
     pub shared_memory_mb: u32,
+    /// Allow plain tcp/ endpoints: no TLS, so anything that reaches them can act as any process. For debugging
+    /// only; without it a tcp/ endpoint is refused
+    #[arg(long)]
+    pub insecure: bool,
 }
 
 impl NetArgs {
-    /// The session of a process that presents `identity` when `--certs` is given.
+    /// The session of a process that presents `identity` when `--certs` is given. A plain `tcp/` endpoint is
+    /// refused without `--insecure`, as on every process of a run.
     pub fn config(&self, identity: crate::security::Identity) -> anyhow::Result<NetConfig> {
+        if let Some(plain) = self.listen.iter().chain(&self.connect).find(|e| e.starts_with("tcp/"))
+            && !self.insecure
+        {
+            anyhow::bail!(
+                "the endpoint {plain} is not secured: this process would run without TLS. Use tls/ endpoints with \
+                 --certs (`swarm certs`), or pass --insecure"
+            );
+        }
         let config = NetConfig {
             mode: Mode::parse(&self.mode)?,
             listen: self.listen.clone(),

@@ -14,7 +14,8 @@ use std::path::PathBuf;
 #[derive(Args, Debug)]
 pub struct ExperimentArgs {
     /// A named suite: `paper` (the paper's figures, hours of CPU), `quick` (every figure in minutes) or
-    /// `comm-range` (the decentralised swarm against the radio range between UAVs, about an hour)
+    /// `comm-range` (the decentralised swarm against the radio range between UAVs, 480 runs, about two hours
+    /// of both cores)
     #[arg(long, conflicts_with = "policy", value_parser = clap::value_parser!(Suite))]
     suite: Option<Suite>,
     /// A single condition instead of a suite: this policy on --area with --uavs for --steps over --seeds

@@ -10,8 +10,8 @@
 //! may come before this agent's frame, anything further ahead (or behind) is refused.
 
 use crate::peers::CoordinationSection;
-use convcao_proto::UavId;
 use convcao_proto::messages::{PeerFootprint, PeerStatus, StepCameras, Tick, UavCamera};
+use convcao_proto::{MonitorPose, UavId};
 use convcao_score::claims::{self, Implausible};
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -26,6 +26,15 @@ struct Round {
     cameras: Option<BTreeMap<UavId, UavCamera>>,
     footprints: BTreeMap<UavId, PeerFootprint>,
     statuses: BTreeMap<UavId, PeerStatus>,
+}
+
+impl Round {
+    /// Whether `uav` claims the pose (and altitude) of its camera in the step's cameras; unchecked before they came.
+    fn check_pose(&self, uav: UavId, pose: &MonitorPose, altitude: Option<f64>) -> Result<(), Unheard> {
+        let Some(cameras) = &self.cameras else { return Ok(()) };
+        let camera = cameras.get(&uav).ok_or(Unheard::Implausible(Implausible::NoCamera))?;
+        claims::check_pose(pose, altitude, camera).map_err(Unheard::Implausible)
+    }
 }
 
 /// Why a message was not kept (the shell counts it by this reason).
@@ -140,10 +149,7 @@ impl Heard {
             return Err(Unheard::UavMismatch);
         }
         let round = self.round(f.step)?;
-        if let Some(cameras) = &round.cameras {
-            let camera = cameras.get(&f.uav).ok_or(Unheard::Implausible(Implausible::NoCamera))?;
-            claims::check_pose(&f.pose, Some(f.altitude), camera).map_err(Unheard::Implausible)?;
-        }
+        round.check_pose(f.uav, &f.pose, Some(f.altitude))?;
         if round.footprints.contains_key(&f.uav) {
             return Err(Unheard::Duplicate);
         }
@@ -157,10 +163,7 @@ impl Heard {
             return Err(Unheard::UavMismatch);
         }
         let round = self.round(s.step)?;
-        if let Some(cameras) = &round.cameras {
-            let camera = cameras.get(&s.uav).ok_or(Unheard::Implausible(Implausible::NoCamera))?;
-            claims::check_pose(&s.pose, None, camera).map_err(Unheard::Implausible)?;
-        }
+        round.check_pose(s.uav, &s.pose, None)?;
         if round.statuses.contains_key(&s.uav) {
             return Err(Unheard::Duplicate);
         }

@@ -54,16 +54,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     runtime(1)?.block_on(async {
         let lost = Duration::from_millis(file.common.timeouts.router_lost_ms);
         let session = open_session(&file.common.zenoh, identity, lost).await?;
-        let result = tokio::select! {
-            r = service::run(&session, config, convcao_process::net::shutdown_signal()) => {
-                r.context("the coordinator stopped")
-            }
-            () = convcao_process::router_lost(&session, lost) => Err(anyhow::anyhow!(
-                "no link to the router {} for {} s ([timeouts] router_lost_ms): giving up",
-                file.common.zenoh.router,
-                lost.as_secs()
-            )),
+        let run = async {
+            service::run(&session, config, convcao_process::net::shutdown_signal())
+                .await
+                .context("the coordinator stopped")
         };
+        let result = convcao_process::while_linked(&session, &file.common.zenoh, lost, run).await;
         let _ = session.close().await;
         result
     })

@@ -92,14 +92,7 @@ pub fn run(uav: UavId, file: &AgentFile, log: Option<&Path>) -> anyhow::Result<(
         let decentralised = (file.coordination.mode == CoordinationMode::Decentralised)
             .then(|| decentralised::Decentralised::new(uav, file));
         let shell = Shell { node, keys, delta_timeout, log, decentralised, received: 0 };
-        let result = tokio::select! {
-            r = shell.fly(&session) => r,
-            () = convcao_process::router_lost(&session, lost) => Err(anyhow::anyhow!(
-                "no link to the router {} for {} s ([timeouts] router_lost_ms): giving up",
-                file.common.zenoh.router,
-                lost.as_secs()
-            )),
-        };
+        let result = convcao_process::while_linked(&session, &file.common.zenoh, lost, shell.fly(&session)).await;
         let _ = session.close().await;
         result
     })

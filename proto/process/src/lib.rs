@@ -157,10 +157,7 @@ pub async fn open_session(
         std::thread::sleep(give_up);
         if !watched.load(std::sync::atomic::Ordering::Acquire) {
             tracing::error!(%router, "no link to the router: giving up");
-            eprintln!(
-                "no link to the router {router} for {} s ([timeouts] router_lost_ms): giving up",
-                give_up.as_secs()
-            );
+            eprintln!("{}", no_router(&router, give_up));
             std::process::exit(1);
         }
     });
@@ -171,9 +168,28 @@ pub async fn open_session(
     session
 }
 
-/// Resolves once `session` has been without a router for `after` straight (`[timeouts] router_lost_ms`): a
-/// member cut off from its run gives up instead of retrying forever.
-pub async fn router_lost(session: &zenoh::Session, after: std::time::Duration) {
+/// Why a member cut off from its router gave up.
+fn no_router(router: &str, after: std::time::Duration) -> String {
+    format!("no link to the router {router} for {} s ([timeouts] router_lost_ms): giving up", after.as_secs())
+}
+
+/// Runs `work` to its end, unless `session` is without its router (`zenoh.router`) for `after` straight
+/// (`[timeouts] router_lost_ms`) first: then a member cut off from its run gives up with an error instead of
+/// retrying forever.
+pub async fn while_linked<T>(
+    session: &zenoh::Session,
+    zenoh: &config::ZenohSection,
+    after: std::time::Duration,
+    work: impl std::future::Future<Output = anyhow::Result<T>>,
+) -> anyhow::Result<T> {
+    tokio::select! {
+        r = work => r,
+        () = router_lost(session, after) => Err(anyhow::anyhow!(no_router(&zenoh.router, after))),
+    }
+}
+
+/// Resolves once `session` has been without a router for `after` straight.
+async fn router_lost(session: &zenoh::Session, after: std::time::Duration) {
     let mut since: Option<std::time::Instant> = None;
     loop {
         let linked = session.info().routers_zid().await.next().is_some();
